@@ -1,0 +1,269 @@
+"""The gyro-free navigator: the seed's ideal algorithm, streaming, fourth order.
+
+Inputs are the 18 readings only; there is no gravity model and no gyroscope.
+From each sample the decoding (seed eqs. 7-9) gives f_O, the symmetric part S of
+A and ω̇. The navigation equations of the seed (eqs. 3, 4, 10-14, first-order form
+of the design notes) are integrated with r, v, g resolved on E axes rather than
+body-parallel axes: the two are the same equations seen through C_eb, and on E
+axes the transport terms (ω − ω_e)× drop out, which keeps a tumbling body's fast
+rotation out of the translational states:
+
+    ω̇_b = ω̇ (measured)                                   eq. 12 (ω = ∫ω̇ dt)
+    q̇   = ½ q ⊗ (ω_b − C_ebᵀ ω_e)                       attitude, Ċ = C(Ω − Ω')
+    ṙ_e = v_e                                            eq. 4 (second), E axes
+    v̇_e = C_eb f_O + g_e − 2 ω_e × v_e                   eq. 3, E axes
+    ġ_e = G_e v_e,  G_e = C_eb (S + Ω²) C_ebᵀ − Ω'²_e     eq. 4 (first), 5, 7: T = A + Ω² + Ω̇
+
+Integration: Adams–Bashforth–Moulton of order 4 in PECE form, one sample per
+step. Standard FMI semantics come for free: the corrector for the interval ending
+at t_k needs only the sample at t_k, and the state reported at t_k + h is the
+Adams–Bashforth prediction from the committed state (never fed back except as
+the corrector's first guess). The start needs four samples: until then the
+reports are predictions from the samples so far, and at the fourth sample the
+first three intervals are integrated by RK4 on the cubic through samples 0..3,
+so no O(h²) rate error is ever committed (ω is a pure integral of ω̇ and would
+keep such an error forever).
+
+The hot loop is plain Python floats: numpy's per-call overhead on 3-vectors
+would cost more than the arithmetic.
+"""
+import math
+
+import numpy as np
+
+from . import INPUT_NAMES
+from .earth import ecef_to_geodetic_scalar
+
+ORDER = 6          # Adams order: samples in the derivative history
+_STATE_SIZE = 16  # w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3)
+
+
+def _adams_weights(nodes):
+    """∫₀¹ of the Lagrange basis on `nodes` (in steps from the newest committed
+    sample): the weights of an Adams formula, newest node first."""
+    weights = []
+    for j in nodes:
+        basis = np.poly1d([1.0])
+        for m in nodes:
+            if m != j:
+                basis *= np.poly1d([1.0, -m]) / (j - m)
+        antiderivative = basis.integ()
+        weights.append(float(antiderivative(1.0) - antiderivative(0.0)))
+    return np.array(weights)
+
+
+_AB = _adams_weights(range(0, -ORDER, -1))        # Adams–Bashforth: nodes 0, −1, …
+_AM = _adams_weights(range(1, 1 - ORDER, -1))     # Adams–Moulton: nodes 1, 0, −1, …
+
+
+def _finite(values):
+    """True when every value is finite (a sum of finite floats can overflow; the
+    explicit test keeps huge but finite inputs apart from inf and nan)."""
+    return all(map(math.isfinite, values))
+
+
+class Navigator:
+    """Streaming gyro-free navigator.
+
+    L [m] gradiometer baseline; omega_e [rad/s] Earth rate; initial state r0_e (3,) [m]
+    and v0_e (3,) [m/s] Earth-relative on E axes, g0_e (3,) [m/s²] gravity incl.
+    centrifugal on E axes, w0_b (3,) [rad/s] absolute rate on body axes, q0_eb (4,)
+    unit quaternion body → E (scalar first).
+    """
+
+    def __init__(self, L, omega_e, r0_e, v0_e, g0_e, w0_b, q0_eb):
+        values = {"L": ([L], 1), "omega_e": ([omega_e], 1), "r0_e": (r0_e, 3), "v0_e": (v0_e, 3),
+                  "g0_e": (g0_e, 3), "w0_b": (w0_b, 3), "q0_eb": (q0_eb, 4)}
+        for name, (v, size) in values.items():
+            v = [float(x) for x in v]
+            if len(v) != size:
+                raise ValueError(f"Navigator: {name} needs {size} components, got {len(v)}")
+            if not _finite(v):
+                raise ValueError(f"Navigator: {name} must be finite, got {v}")
+        if not L > 0:
+            raise ValueError(f"Navigator: baseline L must be positive, got {L!r} m")
+        qn = math.sqrt(sum(float(x) ** 2 for x in q0_eb))
+        if abs(qn - 1.0) > 1e-6:
+            raise ValueError(f"Navigator: q0_eb must be a unit quaternion, |q| = {qn!r}")
+        self.L, self.omega_e = float(L), float(omega_e)
+        q = [float(x) / qn for x in q0_eb]
+        self._x0 = tuple(float(x) for x in (*w0_b, *q, *r0_e, *v0_e, *g0_e))
+        self.reset()
+
+    # ----------------------------------------------------------------- state
+    def reset(self):
+        """Back to the initial state, exactly."""
+        self._k = 0              # samples consumed
+        self._h = None           # the (fixed) step
+        self._x = None           # committed state (ndarray) at the newest committed sample
+        self._hist = None        # derivatives (ORDER, 16) at the newest ORDER samples, newest first
+        self._start = ()         # decoded samples of the start-up phase (the first ORDER)
+        self._report = self._x0  # state reported at the current time (tuple)
+
+    def get_state(self):
+        """A snapshot of the whole internal state. Arrays are never modified in
+        place, so the snapshot shares them safely; it is picklable."""
+        return (self._k, self._h, self._x, self._hist, self._start, self._report)
+
+    def set_state(self, snapshot):
+        """Restore a snapshot from get_state(); continuing is then bit-identical."""
+        self._k, self._h, self._x, self._hist, self._start, self._report = snapshot
+
+    @property
+    def t(self):
+        """Time since the start [s]."""
+        return 0.0 if self._h is None else self._k * self._h
+
+    # ------------------------------------------------------------------ step
+    def step(self, readings, h):
+        """Consume the 18 readings [m/s²] at the current time and advance by h [s].
+
+        Raises ValueError, changing nothing, on a non-finite reading, a step that is
+        not positive or differs from the first one, or a non-finite result.
+        """
+        if len(readings) != 18:
+            raise ValueError(f"Navigator.step: expected 18 readings, got {len(readings)}")
+        if not _finite(readings):
+            bad = [f"{n}={v!r}" for n, v in zip(INPUT_NAMES, readings) if not math.isfinite(v)]
+            raise ValueError(f"non-finite reading at t = {self.t!r} s: {', '.join(bad)}")
+        h = float(h)
+        if self._h is None:
+            if not (h > 0 and math.isfinite(h)):
+                raise ValueError(f"Navigator.step: step must be positive, got {h!r}")
+        elif h != self._h:
+            raise ValueError(f"Navigator.step: the step must stay {self._h!r} s, got {h!r} "
+                             "(fixed-step multistep integration)")
+        u = self._decode(readings)
+        if self._k < ORDER - 1:
+            update = self._startup_predict(u, h)
+        elif self._k == ORDER - 1:
+            update = self._startup_commit(u, h)
+        else:
+            update = self._pece(u)
+        if not _finite(update[-1]):
+            raise ValueError(f"Navigator.step: the state became non-finite at t = {self.t!r} s "
+                             "(readings out of any physical range?)")
+        # Commit only now, so a refused step leaves everything as it was.
+        self._h = h
+        self._x, self._hist, self._start, self._report = update
+        self._k += 1
+
+    def _decode(self, a):
+        """Readings → (f_O, S = sym(A), ω̇) as 12 floats, seed eqs. 7-9.
+
+        Column k of M is pair k's difference over L; A = −M (eq. 7), so
+        S = −(M + Mᵀ)/2 and ω̇ = vee((M − Mᵀ)/2) (eq. 9).
+        """
+        k = 1.0 / self.L
+        # M[i][j]: component i of the difference of pair j (triads 2j+1, 2j+2).
+        m00, m10, m20 = (a[3] - a[0]) * k, (a[4] - a[1]) * k, (a[5] - a[2]) * k
+        m01, m11, m21 = (a[9] - a[6]) * k, (a[10] - a[7]) * k, (a[11] - a[8]) * k
+        m02, m12, m22 = (a[15] - a[12]) * k, (a[16] - a[13]) * k, (a[17] - a[14]) * k
+        s = 1.0 / 6.0
+        return ((a[0] + a[3] + a[6] + a[9] + a[12] + a[15]) * s,                 # f_O
+                (a[1] + a[4] + a[7] + a[10] + a[13] + a[16]) * s,
+                (a[2] + a[5] + a[8] + a[11] + a[14] + a[17]) * s,
+                -m00, -m11, -m22,                                                # S diagonal
+                -0.5 * (m01 + m10), -0.5 * (m02 + m20), -0.5 * (m12 + m21),      # S12 S13 S23
+                0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01))         # ω̇ (eq. 9)
+
+    def _deriv(self, x, u):
+        """Time derivative of the 16-float state x for decoded sample u."""
+        wx, wy, wz, qw, qx, qy, qz, _, _, _, vx, vy, vz, gx, gy, gz = x
+        fx, fy, fz, s11, s22, s33, s12, s13, s23, ax, ay, az = u
+        we = self.omega_e
+        # C_eb of q/|q|: exactly orthogonal whatever the integrator does to |q|, so the
+        # norm needs no renormalisation step (which would itself perturb the solution).
+        n = 1.0 / (qw*qw + qx*qx + qy*qy + qz*qz)
+        t = 2.0 * n
+        c00 = (qw*qw + qx*qx - qy*qy - qz*qz) * n; c01 = (qx*qy - qw*qz) * t; c02 = (qx*qz + qw*qy) * t
+        c10 = (qx*qy + qw*qz) * t; c11 = (qw*qw - qx*qx + qy*qy - qz*qz) * n; c12 = (qy*qz - qw*qx) * t
+        c20 = (qx*qz - qw*qy) * t; c21 = (qy*qz + qw*qx) * t; c22 = (qw*qw - qx*qx - qy*qy + qz*qz) * n
+        # Rate relative to E on body axes: ω_b − C_ebᵀ ω_e (row 2 of C is C_ebᵀ ẑ).
+        ox, oy, oz = wx - we * c20, wy - we * c21, wz - we * c22
+        # v̇ = C f_O + g − 2 ω_e × v  (eq. 3)
+        dvx = c00*fx + c01*fy + c02*fz + gx + 2*we*vy
+        dvy = c10*fx + c11*fy + c12*fz + gy - 2*we*vx
+        dvz = c20*fx + c21*fy + c22*fz + gz
+        # ġ = C (S + Ω²) Cᵀ v − Ω'² v  (eqs. 4, 5, 7), with Ω² b = ω (ω·b) − |ω|² b
+        bx = c00*vx + c10*vy + c20*vz
+        by = c01*vx + c11*vy + c21*vz
+        bz = c02*vx + c12*vy + c22*vz
+        wb = wx*bx + wy*by + wz*bz
+        ww = wx*wx + wy*wy + wz*wz
+        yx = s11*bx + s12*by + s13*bz + wx*wb - ww*bx
+        yy = s12*bx + s22*by + s23*bz + wy*wb - ww*by
+        yz = s13*bx + s23*by + s33*bz + wz*wb - ww*bz
+        we2 = we * we
+        return (ax, ay, az,                                              # eq. 12
+                -0.5 * (qx*ox + qy*oy + qz*oz),                          # q̇ = ½ q ⊗ (0, ω_rel)
+                0.5 * (qw*ox + qy*oz - qz*oy),
+                0.5 * (qw*oy - qx*oz + qz*ox),
+                0.5 * (qw*oz + qx*oy - qy*ox),
+                vx, vy, vz,                                              # eq. 4
+                dvx, dvy, dvz,
+                c00*yx + c01*yy + c02*yz + we2*vx,
+                c10*yx + c11*yy + c12*yz + we2*vy,
+                c20*yx + c21*yy + c22*yz)
+
+    # ------------------------------------------------------------- integrators
+    # Each returns the update (x, hist, start, report) without touching self.
+    def _rk4(self, x, u0, um, u1, h):
+        """One RK4 interval (tuples) with inputs at its start, middle and end."""
+        f = self._deriv
+        k1 = f(x, u0)
+        k2 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k1)), um)
+        k3 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k2)), um)
+        k4 = f(tuple(a + h * b for a, b in zip(x, k3)), u1)
+        return tuple(a + h / 6.0 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4))
+
+    def _start_path(self, samples, n, h):
+        """RK4 from x_0 over n intervals, inputs from the polynomial through the
+        start-up samples (Lagrange in τ = (t − t_0)/h); returns the n + 1 states."""
+        nodes = range(len(samples))
+
+        def u_at(tau):
+            w = [math.prod((tau - m) / (j - m) for m in nodes if m != j) for j in nodes]
+            return tuple(sum(wj * uj[c] for wj, uj in zip(w, samples)) for c in range(12))
+
+        xs = [self._x0]
+        for j in range(n):
+            xs.append(self._rk4(xs[-1], u_at(j), u_at(j + 0.5), u_at(j + 1.0), h))
+        return xs
+
+    def _startup_predict(self, u, h):
+        """Samples 0 … ORDER−2: report a prediction from the samples so far
+        (extrapolated over the last interval); nothing is committed."""
+        start = self._start + (u,)
+        return None, None, start, self._start_path(start, len(start), h)[-1]
+
+    def _startup_commit(self, u, h):
+        """Sample ORDER−1: RK4 over the first ORDER−1 intervals on the polynomial
+        through all start-up samples (interpolation only), then start the multistep."""
+        start = self._start + (u,)
+        xs = self._start_path(start, ORDER - 1, h)
+        hist = np.array([self._deriv(x, uj) for x, uj in zip(reversed(xs), reversed(start))])
+        x = np.array(xs[-1])
+        return x, hist, (), self._predict(x, hist, h)
+
+    def _pece(self, u):
+        """Adams–Bashforth–Moulton PECE: correct the interval ending at the current
+        sample (E on the prediction, C), re-evaluate (E) and predict the next (P)."""
+        h, hist = self._h, self._hist
+        f_pred = np.array(self._deriv(self._report, u))
+        x = self._x + (h * _AM[0]) * f_pred + (h * _AM[1:]) @ hist[:-1]
+        hist = np.concatenate((np.array([self._deriv(x.tolist(), u)]), hist[:-1]))
+        return x, hist, (), self._predict(x, hist, h)
+
+    @staticmethod
+    def _predict(x, hist, h):
+        return (x + (h * _AB) @ hist).tolist()
+
+    # ---------------------------------------------------------------- outputs
+    def outputs(self):
+        """The state at the current time as 19 floats in OUTPUT_NAMES order."""
+        x = self._report
+        qw, qx, qy, qz = x[3:7]
+        n = 1.0 / math.sqrt(qw*qw + qx*qx + qy*qy + qz*qz)
+        lat, lon, hgt = ecef_to_geodetic_scalar(x[7], x[8], x[9])
+        return (*x[7:16], *x[0:3], qw * n, qx * n, qy * n, qz * n, lat, lon, hgt)
