@@ -68,7 +68,8 @@ def _point_mass(r_e, p_e, gm):
     d = r_e - p_e
     dn = np.linalg.norm(d, axis=-1)[:, None]
     g = -gm * d / dn**3
-    T = gm * (3.0 * d[:, :, None] * d[:, None, :] / dn[:, :, None] ** 5 - np.eye(3) / dn[:, :, None] ** 3)
+    dd = d[:, :, None] * d[:, None, :]  # exactly symmetric: d_i·d_j = d_j·d_i in floating point
+    T = gm * (3.0 * dd / dn[:, :, None] ** 5 - np.eye(3) / dn[:, :, None] ** 3)
     return g, T
 
 

@@ -1,4 +1,4 @@
-"""The gyro-free navigator: the seed's ideal algorithm, streaming, fourth order.
+"""The gyro-free navigator: the seed's ideal algorithm, streaming, sixth order.
 
 Inputs are the 18 readings only; there is no gravity model and no gyroscope.
 From each sample the decoding (seed eqs. 7-9) gives f_O, the symmetric part S of
@@ -14,15 +14,15 @@ rotation out of the translational states:
     v̇_e = C_eb f_O + g_e − 2 ω_e × v_e                   eq. 3, E axes
     ġ_e = G_e v_e,  G_e = C_eb (S + Ω²) C_ebᵀ − Ω'²_e     eq. 4 (first), 5, 7: T = A + Ω² + Ω̇
 
-Integration: Adams–Bashforth–Moulton of order 4 in PECE form, one sample per
-step. Standard FMI semantics come for free: the corrector for the interval ending
+Integration: Adams–Bashforth–Moulton of order ORDER (6) in PECE form, one
+sample per step, two derivative evaluations. Standard FMI semantics come for free: the corrector for the interval ending
 at t_k needs only the sample at t_k, and the state reported at t_k + h is the
 Adams–Bashforth prediction from the committed state (never fed back except as
-the corrector's first guess). The start needs four samples: until then the
-reports are predictions from the samples so far, and at the fourth sample the
-first three intervals are integrated by RK4 on the cubic through samples 0..3,
-so no O(h²) rate error is ever committed (ω is a pure integral of ω̇ and would
-keep such an error forever).
+the corrector's first guess). The start needs ORDER samples: until then the
+reports are predictions from the samples so far, and at sample ORDER − 1 the
+first intervals are integrated by sub-stepped RK4 on the polynomial through all
+start-up samples, so no low-order rate error is ever committed (ω is a pure
+integral of ω̇ and would keep such an error forever).
 
 The hot loop is plain Python floats: numpy's per-call overhead on 3-vectors
 would cost more than the arithmetic.
@@ -217,9 +217,11 @@ class Navigator:
         k4 = f(tuple(a + h * b for a, b in zip(x, k3)), u1)
         return tuple(a + h / 6.0 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4))
 
-    def _start_path(self, samples, n, h):
-        """RK4 from x_0 over n intervals, inputs from the polynomial through the
-        start-up samples (Lagrange in τ = (t − t_0)/h); returns the n + 1 states."""
+    def _start_path(self, samples, n, h, substeps=8):
+        """States at t_0 … t_n by RK4 from x_0, inputs from the polynomial through the
+        start-up samples (Lagrange in τ = (t − t_0)/h). Each interval is split into
+        `substeps` RK4 steps: the start is committed forever (a rate error made here
+        never decays), so it is integrated to the accuracy of the interpolation."""
         nodes = range(len(samples))
 
         def u_at(tau):
@@ -227,8 +229,12 @@ class Navigator:
             return tuple(sum(wj * uj[c] for wj, uj in zip(w, samples)) for c in range(12))
 
         xs = [self._x0]
+        x, d = self._x0, 1.0 / substeps
         for j in range(n):
-            xs.append(self._rk4(xs[-1], u_at(j), u_at(j + 0.5), u_at(j + 1.0), h))
+            for s in range(substeps):
+                tau = j + s * d
+                x = self._rk4(x, u_at(tau), u_at(tau + 0.5 * d), u_at(tau + d), h * d)
+            xs.append(x)
         return xs
 
     def _startup_predict(self, u, h):
