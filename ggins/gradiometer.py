@@ -82,21 +82,19 @@ class Gradiometer:
     def ideal_readings(self, motion, field):
         """Exact specific forces (n, 18) [m/s²], seed eq. 6, no instrument errors.
 
-        Computed in extended precision and rounded once: the pair differences are
-        ~1e-7 of the readings, and float64 rounding inside g'(r + ρ) would otherwise
-        put ~1e-4 E of noise on A.
+        g'(r + ρ) is split as g'(r) + [g'(r + ρ) − g'(r)], the bracket computed as a
+        difference (GravityField.offset_differences): the pair differences are ~1e-7 of
+        the readings, and rounding inside g'(r + ρ) would put ~1e-4 E of noise on A.
         """
-        x = np.longdouble
-        rho_b = TRIAD_DIRECTIONS.astype(x) * (x(0.5) * (x(self.L) + x(self.errors.baseline_error)))
-        C = motion.C_eb.astype(x)
-        r_s = motion.r_e.astype(x)[:, None, :] + np.einsum("nij,sj->nsi", C, rho_b)   # sensors in E
-        gp_e, _ = field.gravitation(r_s.reshape(-1, 3))
-        gp_b = np.einsum("nji,nsj->nsi", C, gp_e.reshape(-1, 6, 3))
-        a0_b = np.einsum("nji,nj->ni", C, motion.a_e.astype(x))
-        w, wd = motion.w_b.astype(x)[:, None, :], motion.wdot_b.astype(x)[:, None, :]
-        rho = np.broadcast_to(rho_b, gp_b.shape)
-        f = a0_b[:, None, :] + np.cross(w, np.cross(w, rho)) + np.cross(wd, rho) - gp_b   # eq. 6
-        return f.reshape(-1, 18).astype(np.float64)
+        rho_b = TRIAD_DIRECTIONS * (0.5 * (self.L + self.errors.baseline_error))    # (6, 3)
+        C = motion.C_eb
+        gp_e, _ = field.gravitation(motion.r_e, gradient=False)
+        dgp_e = field.offset_differences(motion.r_e, np.einsum("nij,sj->nsi", C, rho_b))
+        f_common = np.einsum("nji,nj->ni", C, motion.a_e - gp_e)                  # a₀ − g'(r), body
+        w, wd = motion.w_b[:, None, :], motion.wdot_b[:, None, :]
+        rho = np.broadcast_to(rho_b, dgp_e.shape)
+        local = np.cross(w, np.cross(w, rho)) + np.cross(wd, rho) - np.einsum("nji,nsj->nsi", C, dgp_e)
+        return (f_common[:, None, :] + local).reshape(-1, 18)                     # eq. 6
 
     def readings(self, motion, field, dt, k):
         """Measured readings (n, 18) [m/s²] at integer sample indices k, with errors."""

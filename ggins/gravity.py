@@ -32,8 +32,8 @@ def _as_points(r_e):
     return r_e.astype(np.result_type(r_e.dtype, np.float64), copy=False)
 
 
-def _zonal_term(r_e, n):
-    """Gradient and Hessian of F_n = r^-(n+1) P_n(z/r), exactly, at r_e (m, 3).
+def _zonal_term(r_e, n, hessian=True):
+    """Gradient and Hessian (None unless asked) of F_n = r^-(n+1) P_n(z/r) at r_e (m, 3).
 
     With e = r/|r|, s = z/r and w = ẑ − s e (so that ∇s = w/r):
     ∇F = F_r e + F_s w / r,
@@ -53,6 +53,8 @@ def _zonal_term(r_e, n):
     f_ss = rn1 * ddp
     f_rs = -(n + 1) * rn1 / r * dp
     grad = f_r[:, None] * e + (f_s / r)[:, None] * w
+    if not hessian:
+        return grad, None
     ee = e[:, :, None] * e[:, None, :]
     ew = e[:, :, None] * w[:, None, :]
     ew = ew + np.swapaxes(ew, 1, 2)
@@ -63,11 +65,26 @@ def _zonal_term(r_e, n):
     return grad, hess
 
 
-def _point_mass(r_e, p_e, gm):
+def _central_difference(r_e, d_e, gm):
+    """g'(r + d) − g'(r) of a point mass gm at the origin, for r (n, 3) and offsets
+    d (n, s, 3), accurate to rounding of the *difference*: with s = (2 r·d + d·d)/|r|²,
+    Δ = −gm/|r|³ [d + (r + d)·expm1(−1.5·log1p(s))]. A plain subtraction of two
+    ~10 m/s² values would leave ~1e-15 m/s², i.e. 1e-5 E per pair at L = 0.1 m."""
+    r = r_e[:, None, :]
+    r2 = np.einsum("ni,ni->n", r_e, r_e)[:, None]
+    s = (2.0 * np.einsum("nsi,nsi->ns", np.broadcast_to(r, d_e.shape), d_e)
+         + np.einsum("nsi,nsi->ns", d_e, d_e)) / r2
+    m = np.expm1(-1.5 * np.log1p(s))[..., None]
+    return (-gm / r2 ** 1.5)[..., None] * (d_e + (r + d_e) * m)
+
+
+def _point_mass(r_e, p_e, gm, hessian=True):
     """Attraction and gradient of a point mass gm [m³/s²] at p_e: g' = −gm d/|d|³."""
     d = r_e - p_e
     dn = np.linalg.norm(d, axis=-1)[:, None]
     g = -gm * d / dn**3
+    if not hessian:
+        return g, None
     dd = d[:, :, None] * d[:, None, :]  # exactly symmetric: d_i·d_j = d_j·d_i in floating point
     T = gm * (3.0 * dd / dn[:, :, None] ** 5 - np.eye(3) / dn[:, :, None] ** 3)
     return g, T
@@ -86,8 +103,11 @@ class PointMass:
     def surface_point(self, lat, lon, h):
         return geodetic_to_ecef(lat, lon, h, a=self.radius, e2=0.0)
 
-    def gravitation(self, r_e):
-        return _point_mass(r_e, np.zeros(3), self.mu)
+    def gravitation(self, r_e, gradient=True):
+        return _point_mass(r_e, np.zeros(3), self.mu, gradient)
+
+    def offset_differences(self, r_e, d_e):
+        return _central_difference(r_e, d_e, self.mu)
 
 
 @dataclass(frozen=True)
@@ -104,15 +124,28 @@ class ZonalEarth:
     def surface_point(self, lat, lon, h):
         return geodetic_to_ecef(lat, lon, h, a=WGS84_A, e2=WGS84_E2)
 
-    def gravitation(self, r_e):
-        g, T = _zonal_term(r_e, 0)
-        g, T = self.mu * g, self.mu * T
+    def _harmonics(self, r_e, gradient):
+        """The J_n terms alone (≤ 1e-2 m/s²)."""
+        g, T = np.zeros_like(r_e), (np.zeros(r_e.shape + (3,), r_e.dtype) if gradient else None)
         for n, jn in ((2, self.J2), (3, self.J3), (4, self.J4)):
             if jn:
-                gn, tn = _zonal_term(r_e, n)
+                gn, tn = _zonal_term(r_e, n, gradient)
                 k = -self.mu * jn * self.a**n
-                g, T = g + k * gn, T + k * tn
+                g = g + k * gn
+                T = None if T is None else T + k * tn
         return g, T
+
+    def gravitation(self, r_e, gradient=True):
+        g, T = _point_mass(r_e, np.zeros(3), self.mu, gradient)
+        gh, th = self._harmonics(r_e, gradient)
+        return g + gh, None if T is None else T + th
+
+    def offset_differences(self, r_e, d_e):
+        # Only the central term needs the careful difference: the J_n terms are small
+        # enough that subtracting them directly is exact to ~1e-18 m/s².
+        shifted = (r_e[:, None, :] + d_e).reshape(-1, 3)
+        gh_shifted = self._harmonics(shifted, False)[0].reshape(d_e.shape)
+        return _central_difference(r_e, d_e, self.mu) + gh_shifted - self._harmonics(r_e, False)[0][:, None, :]
 
 
 @dataclass(frozen=True)
@@ -138,20 +171,34 @@ class GravityField:
                    for m in self.anomalies]
         object.__setattr__(self, "_centres", centres)
 
-    def gravitation(self, r_e):
-        """g'_e (n, 3) [m/s²] and T_e (n, 3, 3) [s⁻²] at r_e (n, 3) [m]."""
+    def gravitation(self, r_e, gradient=True):
+        """g'_e (n, 3) [m/s²] and T_e (n, 3, 3) [s⁻²] (None unless `gradient`) at r_e (n, 3) [m]."""
         r_e = _as_points(r_e)
-        g, T = self.base.gravitation(r_e)
+        g, T = self.base.gravitation(r_e, gradient)
         for m, c in zip(self.anomalies, self._centres):
-            gm, tm = _point_mass(r_e, c, G_NEWTON * m.mass)
-            g, T = g + gm, T + tm
+            gm, tm = _point_mass(r_e, c, G_NEWTON * m.mass, gradient)
+            g = g + gm
+            T = None if T is None else T + tm
         return g, T
 
-    def gravity(self, r_e):
-        """g_e = g' − ω_e×(ω_e×r) (eq. 3) and G_e = T − Ω'² (eq. 5) at r_e (n, 3)."""
+    def offset_differences(self, r_e, d_e):
+        """g'(r + d) − g'(r) (n, s, 3) [m/s²] for points r_e (n, 3) and offsets d_e
+        (n, s, 3) [m], accurate to rounding of the difference (the gradiometer's
+        pair differences are ~1e-7 of the readings)."""
+        r_e, d_e = _as_points(r_e), np.asarray(d_e, float)
+        diff = self.base.offset_differences(r_e, d_e)
+        for m, c in zip(self.anomalies, self._centres):
+            gm = G_NEWTON * m.mass   # anomalies are ≤ 1e-3 m/s²: a plain difference is exact enough
+            diff = diff + (_point_mass((r_e[:, None, :] + d_e).reshape(-1, 3), c, gm, False)[0].reshape(d_e.shape)
+                           - _point_mass(r_e, c, gm, False)[0][:, None, :])
+        return diff
+
+    def gravity(self, r_e, gradient=True):
+        """g_e = g' − ω_e×(ω_e×r) (eq. 3) and G_e = T − Ω'² (eq. 5; None unless
+        `gradient`) at r_e (n, 3)."""
         r_e = _as_points(r_e)
-        g, T = self.gravitation(r_e)
+        g, T = self.gravitation(r_e, gradient)
         w2 = self.omega_e**2
         # −ω×(ω×r) with ω = ω_e ẑ is ω_e² (x, y, 0); −Ω'² = ω_e² diag(1, 1, 0).
         g = g + w2 * np.stack([r_e[:, 0], r_e[:, 1], np.zeros(len(r_e))], -1)
-        return g, T + w2 * np.diag([1.0, 1.0, 0.0])
+        return g, None if T is None else T + w2 * np.diag([1.0, 1.0, 0.0])

@@ -24,15 +24,14 @@ class Truth:
         return self.trajectory.motion(t, self.field.omega_e)
 
     def sample(self, t):
-        """Readings (n, 18) [m/s²] and true state (n, 22) in OUTPUT_NAMES order at t (n,)."""
+        """Readings (n, 18) [m/s²] and true state (n, 19) in OUTPUT_NAMES order at t (n,)."""
         t = np.atleast_1d(np.asarray(t, float))
         m = self.motion(t)
         k = np.rint(t / self.dt).astype(np.int64)
         readings = self.gradiometer.readings(m, self.field, self.dt, k)
-        g_e, _ = self.field.gravity(m.r_e)
-        q = m.q_eb
+        g_e, _ = self.field.gravity(m.r_e, gradient=False)
         lat, lon, h = ecef_to_geodetic(m.r_e)
-        state = np.column_stack([m.r_e, m.v_e, g_e, m.w_b, q, lat, lon, h])
+        state = np.column_stack([m.r_e, m.v_e, g_e, m.w_b, m.q_eb, lat, lon, h])
         return readings, state
 
 
