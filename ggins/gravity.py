@@ -16,9 +16,8 @@ from .earth import WGS84_A, WGS84_E2, WGS84_GM, WGS84_J2, WGS84_J3, WGS84_J4, OM
 
 G_NEWTON = 6.67430e-11  # m³/(kg s²), CODATA 2018
 
-# Legendre polynomials P_n(s) and their first two derivatives, n = 0..4.
+# Legendre polynomials P_n(s) and their first two derivatives, n = 2..4.
 _LEGENDRE = {
-    0: (lambda s: 1.0 + 0 * s, lambda s: 0 * s, lambda s: 0 * s),
     2: (lambda s: (3 * s**2 - 1) / 2, lambda s: 3 * s, lambda s: 3.0 + 0 * s),
     3: (lambda s: (5 * s**3 - 3 * s) / 2, lambda s: (15 * s**2 - 3) / 2, lambda s: 15 * s),
     4: (lambda s: (35 * s**4 - 30 * s**2 + 3) / 8, lambda s: (140 * s**3 - 60 * s) / 8,
@@ -32,8 +31,8 @@ def _as_points(r_e):
     return r_e.astype(np.result_type(r_e.dtype, np.float64), copy=False)
 
 
-def _zonal_term(r_e, n, hessian=True):
-    """Gradient and Hessian (None unless asked) of F_n = r^-(n+1) P_n(z/r) at r_e (m, 3).
+def _zonal_term(r_e, n):
+    """Gradient and Hessian of F_n = r^-(n+1) P_n(z/r) at r_e (m, 3).
 
     With e = r/|r|, s = z/r and w = ẑ − s e (so that ∇s = w/r):
     ∇F = F_r e + F_s w / r,
@@ -53,8 +52,6 @@ def _zonal_term(r_e, n, hessian=True):
     f_ss = rn1 * ddp
     f_rs = -(n + 1) * rn1 / r * dp
     grad = f_r[:, None] * e + (f_s / r)[:, None] * w
-    if not hessian:
-        return grad, None
     ee = e[:, :, None] * e[:, None, :]
     ew = e[:, :, None] * w[:, None, :]
     ew = ew + np.swapaxes(ew, 1, 2)
@@ -125,14 +122,22 @@ class ZonalEarth:
         return geodetic_to_ecef(lat, lon, h, a=WGS84_A, e2=WGS84_E2)
 
     def _harmonics(self, r_e, gradient):
-        """The J_n terms alone (≤ 1e-2 m/s²)."""
-        g, T = np.zeros_like(r_e), (np.zeros(r_e.shape + (3,), r_e.dtype) if gradient else None)
-        for n, jn in ((2, self.J2), (3, self.J3), (4, self.J4)):
-            if jn:
-                gn, tn = _zonal_term(r_e, n, gradient)
-                k = -self.mu * jn * self.a**n
-                g = g + k * gn
-                T = None if T is None else T + k * tn
+        """The J_n terms alone (≤ 1e-2 m/s²) and, if asked, their gradient."""
+        terms = [(n, -self.mu * jn * self.a**n) for n, jn in ((2, self.J2), (3, self.J3), (4, self.J4)) if jn]
+        if not gradient:
+            # ∇F_n = F_r e + F_s w / r summed over n first: two scalars per point.
+            r = np.linalg.norm(r_e, axis=-1)
+            e = r_e / r[:, None]
+            s = e[:, 2]
+            w = -s[:, None] * e
+            w[:, 2] += 1.0
+            a_r = sum(k * -(n + 1) * r ** -(n + 2) * _LEGENDRE[n][0](s) for n, k in terms)
+            a_s = sum(k * r ** -(n + 2) * _LEGENDRE[n][1](s) for n, k in terms)
+            return a_r[:, None] * e + a_s[:, None] * w, None
+        g, T = np.zeros_like(r_e), np.zeros(r_e.shape + (3,))
+        for n, k in terms:
+            gn, tn = _zonal_term(r_e, n)
+            g, T = g + k * gn, T + k * tn
         return g, T
 
     def gravitation(self, r_e, gradient=True):
