@@ -1,0 +1,22 @@
+"""Error analysis of the gyro-free navigator (seed eqs. 15-16 and beyond).
+
+- ``eq16``: the seed's equatorial error equations, its printed closed-form solutions
+  and the exact constant-coefficient linearisation they approximate;
+- ``linear``: the complete linearised error model (Jacobian of the navigation
+  equations along any truth trajectory) and linear noise-covariance propagation;
+- ``sources``: the nine instrument errors and their injection into the readings;
+- ``analysis``: nonlinear co-simulation runs compared with both models;
+- ``resolution``: the seed's accelerometer-resolution claims as a calculation;
+- ``cli``: the ``ggins errors`` command (``cli_main``).
+
+Channels everywhere: ``rx ry rz vx vy vz gx gy gz`` [m, m/s, m/s²] on body-parallel
+axes (the seed's case: x along track, z up).
+"""
+from .cli import cli_main
+from .eq16 import CHANNELS, EquatorialCase, eq16_closed_form, exact_equatorial_rhs, solve_constant_linear
+from .linear import LinearModel, nav_rhs, jacobians
+from .sources import SOURCES, Source, source
+
+__all__ = ["cli_main", "CHANNELS", "EquatorialCase", "eq16_closed_form", "exact_equatorial_rhs",
+           "solve_constant_linear", "LinearModel", "nav_rhs", "jacobians", "SOURCES", "Source",
+           "source"]
