@@ -1,0 +1,1 @@
+"""ggins benchmarks (issue 6): run with ``python -m benchmarks``."""

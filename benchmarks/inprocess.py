@@ -1,0 +1,89 @@
+"""In-process costs: the navigator step and the truth generation, per sample.
+
+Both are measured streaming, as the FMUs use them: the navigator gets one
+sample of 18 Python floats at a time (the reading at t_k) and its 22 outputs
+are read after every step; the truth is served sample by sample from
+``TruthStream``, which computes it ahead in vectorised chunks.
+
+    navigator_cost(scenario, duration, step) -> dict   # µs per sample
+    truth_cost(scenario, duration, step) -> dict       # µs per sample
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+
+def _nav_from_state(state0, L: float, omega_e: float):
+    from ggins.navigator import Navigator
+
+    s = np.asarray(state0, float)
+    return Navigator(L, omega_e, s[0:3], s[3:6], s[6:9], s[9:12], s[12:16])
+
+
+def _sample_chunked(truth, step: float, n: int, chunk: int = 5000):
+    """Readings (n, 18) and states (n, 22) at t = k·step, k < n, in chunks (bounded memory)."""
+    parts = [truth.sample(step * np.arange(k, min(k + chunk, n))) for k in range(0, n, chunk)]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+def navigator_cost(scenario, duration: float, step: float, repeat: int = 3) -> dict:
+    """Navigator step cost in-process [µs per sample], best of ``repeat``.
+
+    The readings for ``duration`` s at step ``step`` are computed first
+    (vectorised, not timed) and handed in as lists of 18 floats.  Timed per
+    sample: ``step(reading, h)`` then ``outputs()``.  Also reports the final
+    position error against the truth as a sanity check that the timed code
+    is the real navigator doing real work.
+    """
+    truth = scenario.truth(step)
+    n = int(round(duration / step))
+    readings, states = _sample_chunked(truth, step, n + 1)
+    rows = readings.tolist()
+    L = float(scenario.gradiometer.L)
+    best = float("inf")
+    err = float("nan")
+    for _ in range(repeat):
+        nav = _nav_from_state(states[0], L, scenario.omega_e)
+        step_ = nav.step
+        outputs = nav.outputs
+        t0 = time.perf_counter()
+        for k in range(n):
+            step_(rows[k], step)
+            outputs()
+        wall = time.perf_counter() - t0
+        best = min(best, wall)
+        err = float(np.linalg.norm(np.asarray(nav.outputs()[0:3]) - states[n, 0:3]))
+    return {"duration_s": duration, "step_s": step, "samples": n,
+            "us_per_sample": 1e6 * best / n, "final_position_error_m": err}
+
+
+def truth_cost(scenario, duration: float, step: float, repeat: int = 3) -> dict:
+    """Truth generation cost [µs per sample], best of ``repeat``.
+
+    ``streamed``: ``TruthStream.at(k)`` for every k (chunks of 1000 computed
+    ahead, as the truth FMU does); ``vectorised``: one ``Truth.sample`` call
+    for min(n, 10000) samples, divided by their number (capped: one huge call
+    measures memory traffic, not the model).
+    """
+    from ggins.truth import TruthStream
+
+    truth = scenario.truth(step)
+    n = int(round(duration / step))
+    best_stream = best_vec = float("inf")
+    for _ in range(repeat):
+        stream = TruthStream(truth, 0.0, step)
+        at = stream.at
+        t0 = time.perf_counter()
+        for k in range(n):
+            at(k)
+        best_stream = min(best_stream, time.perf_counter() - t0)
+        m = min(n, 10000)
+        t0 = time.perf_counter()
+        truth.sample(step * np.arange(m))
+        best_vec = min(best_vec, time.perf_counter() - t0)
+    return {"duration_s": duration, "step_s": step, "samples": n,
+            "us_per_sample_streamed": 1e6 * best_stream / n,
+            "us_per_sample_vectorised": 1e6 * best_vec / m, "vectorised_samples": m}
