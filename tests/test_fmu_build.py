@@ -1,0 +1,199 @@
+"""Build both FMUs: validation, the interface contract, defaults, bundling, build ids."""
+import json
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from ggins import INPUT_NAMES, OUTPUT_NAMES, fmubuild
+from ggins.scenario import load
+
+NAV_PARAMS = ["L", "omega_e", *[f"{p}_{a}" for p in ("r0", "v0", "g0", "w0") for a in "xyz"],
+              *[f"q0_{a}" for a in "wxyz"]]
+
+
+@pytest.mark.parametrize("model", ["GGNavigator", "GGTruth"])
+def test_validate_fmu_reports_nothing(built_fmus, model):
+    assert validate_fmu(str(built_fmus / f"{model}.fmu")) == []
+
+
+@pytest.mark.parametrize("model", ["GGNavigator", "GGTruth"])
+def test_every_variable_has_a_description_and_every_real_a_defined_unit(built_fmus, model):
+    md = read_model_description(str(built_fmus / f"{model}.fmu"))
+    units = {u.name for u in md.unitDefinitions}
+    assert md.coSimulation.modelIdentifier == model
+    assert float(md.defaultExperiment.stopTime) == 60.0
+    assert float(md.defaultExperiment.stepSize) == 0.01
+    for v in md.modelVariables:
+        assert v.description, v.name
+        if v.type == "Real":
+            assert v.unit in units, v.name
+    outs = [v for v in md.modelVariables if v.causality == "output"]
+    assert [u.variable.name for u in md.initialUnknowns] == [v.name for v in outs]
+
+
+def test_interface_names_are_the_public_contract(built_fmus):
+    nav = read_model_description(str(built_fmus / "GGNavigator.fmu")).modelVariables
+    by = lambda vs, c: [v.name for v in vs if v.causality == c]  # noqa: E731
+    assert by(nav, "parameter") == NAV_PARAMS
+    assert all(v.variability == "fixed" for v in nav if v.causality == "parameter")
+    assert by(nav, "input") == list(INPUT_NAMES)
+    assert by(nav, "output") == list(OUTPUT_NAMES)
+    truth = read_model_description(str(built_fmus / "GGTruth.fmu")).modelVariables
+    assert by(truth, "output") == [*INPUT_NAMES, *OUTPUT_NAMES]
+    params = {v.name: v for v in truth if v.causality == "parameter"}
+    assert params["scenario"].type == "String" and params["scenario"].start == "flight"
+    assert {"dt", "L", "noise_psd", "resolution", "seed", "bias1_x", "bias6_z"} <= set(params)
+    assert by(truth, "input") == []
+
+
+def test_navigator_defaults_are_the_truth_initial_state_exactly(built_fmus):
+    md = read_model_description(str(built_fmus / "GGNavigator.fmu"))
+    start = {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+    sc = load("flight")
+    _, state = sc.truth(sc.step).sample(np.array([0.0]))
+    s = dict(zip(OUTPUT_NAMES, state[0]))
+    for name in NAV_PARAMS[2:]:
+        src = name.replace("0", "")
+        assert start[name] == s[src], name          # exact: written with repr()
+    assert start["L"] == sc.gradiometer.L == 0.1
+    assert start["omega_e"] == 7.292115e-5
+    assert start == fmubuild.navigator_defaults()
+
+
+def test_fmus_carry_ggins_scenarios_and_build_id(built_fmus):
+    current = fmubuild.source_build_id()
+    for model in ("GGNavigator", "GGTruth"):
+        fmu = built_fmus / f"{model}.fmu"
+        names = set(zipfile.ZipFile(fmu).namelist())
+        for f in ("ggins/__init__.py", "ggins/navigator.py", "ggins/truth.py",
+                  "ggins/scenarios/flight.toml", "ggins/scenarios/__init__.py",
+                  fmubuild.SLAVES[model], fmubuild.build_info_name(model)):
+            assert f"resources/{f}" in names, (model, f)
+        assert fmubuild.fmu_build_id(fmu) == current
+    assert fmubuild.stale_fmus(built_fmus) == []
+
+
+def test_stale_fmus_are_detected(built_fmus, tmp_path):
+    for model in ("GGNavigator", "GGTruth"):
+        shutil.copy(built_fmus / f"{model}.fmu", tmp_path)
+    _rewrite(tmp_path / "GGTruth.fmu", {"resources/ggtruth_build.json": lambda b: json.dumps(
+        {**json.loads(b), "build_id": "0"}).encode()})
+    assert fmubuild.stale_fmus(tmp_path) == ["GGTruth"]
+    (tmp_path / "GGNavigator.fmu").unlink()
+    assert fmubuild.stale_fmus(tmp_path) == ["GGNavigator", "GGTruth"]
+
+
+def test_build_fmu_script_builds_into_out(tmp_path):
+    root = fmubuild.package_dir().parent
+    script = root / "build_fmu.py"
+    if not script.is_file():
+        pytest.skip("build_fmu.py is part of the source checkout only")
+    r = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--no-systems"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert fmubuild.stale_fmus(tmp_path) == []
+
+
+# --------------------------------------------------------------------------- #
+# Both FMUs in one fresh process: bundled ggins, and a version clash fails loudly.
+# --------------------------------------------------------------------------- #
+
+def _rewrite(fmu, edits):
+    """Rewrite members of a zip: edits = {member: bytes -> bytes}."""
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename in edits:
+                data = edits[item.filename](data)
+            zout.writestr(item, data)
+    tmp.replace(fmu)
+
+
+_HOST = textwrap.dedent("""
+    import json, sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import (FMU2Slave, calloc, free, fmi2CallbackFunctions,
+        fmi2CallbackLoggerTYPE, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE)
+    log = []
+    def logger(env, inst, status, cat, msg):
+        log.append([inst.decode(), status, msg.decode()])
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    fmus, out = [], {}
+    for path, name in zip(sys.argv[1::2], sys.argv[2::2]):
+        md = read_model_description(path)
+        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName=name,
+                      modelIdentifier=md.coSimulation.modelIdentifier)
+        f.instantiate(callbacks=cb, loggingOn=True)
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        f.exitInitializationMode()
+        fmus.append((name, f, {v.name: v.valueReference for v in md.modelVariables}))
+    out["ggins_file"] = sys.modules["ggins"].__file__
+    steps = {}
+    for name, f, vr in fmus:
+        try:
+            for k in range(5):
+                f.doStep(k * 0.01, 0.01)
+            steps[name] = "ok"
+        except FMICallException as exc:
+            steps[name] = exc.status
+    out["steps"], out["log"] = steps, log
+    print(json.dumps(out))
+""")
+
+
+def _run_host(tmp_path, *fmus_and_names):
+    script = tmp_path / "host.py"
+    script.write_text(_HOST)
+    r = subprocess.run([sys.executable, str(script), *map(str, fmus_and_names)],
+                       capture_output=True, text=True, timeout=120, cwd=tmp_path,
+                       env={k: v for k, v in __import__("os").environ.items()
+                            if k != "PYTHONPATH"})
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def test_both_fmus_run_in_one_process_on_their_bundled_ggins(built_fmus, tmp_path):
+    out = _run_host(tmp_path, built_fmus / "GGTruth.fmu", "truth",
+                    built_fmus / "GGNavigator.fmu", "nav")
+    assert out["steps"] == {"truth": "ok", "nav": "ok"}, out["log"]
+    assert "resources" in out["ggins_file"]          # the FMU's copy, not a checkout
+    assert not [m for m in out["log"] if m[1] >= 2]
+
+
+@pytest.mark.parametrize("first", ["other", "this"])
+def test_two_builds_of_different_ggins_fail_loudly(built_fmus, tmp_path, first):
+    other = tmp_path / "other"
+    other.mkdir()
+    shutil.copy(built_fmus / "GGTruth.fmu", other / "GGTruth.fmu")
+    # A GGTruth built from a different ggins: one changed source file, its own build id.
+    _rewrite(other / "GGTruth.fmu", {
+        "resources/ggins/__init__.py": lambda b: b + b"\n# another version\n"})
+    with zipfile.ZipFile(other / "GGTruth.fmu") as z:
+        z.extractall(tmp_path / "x")
+    new_id = fmubuild.source_build_id(tmp_path / "x" / "resources" / "ggins")
+    assert new_id != fmubuild.source_build_id()
+    _rewrite(other / "GGTruth.fmu", {"resources/ggtruth_build.json": lambda b: json.dumps(
+        {**json.loads(b), "build_id": new_id}).encode()})
+
+    pair = [(other / "GGTruth.fmu", "truth"), (built_fmus / "GGNavigator.fmu", "nav")]
+    if first == "this":
+        pair.reverse()
+    out = _run_host(tmp_path, *[x for p in pair for x in p])
+    loser = pair[1][1]
+    assert out["steps"][pair[0][1]] == "ok"
+    assert out["steps"][loser] == 2                    # every doStep discarded
+    clash = [m for m in out["log"] if m[0] == loser and m[1] == 3 and "version clash" in m[2]]
+    assert clash, out["log"]
