@@ -82,7 +82,7 @@ class Navigator:
                 raise ValueError(f"Navigator: {name} must be finite, got {v}")
         if not L > 0:
             raise ValueError(f"Navigator: baseline L must be positive, got {L!r} m")
-        qn = math.sqrt(sum(float(x) ** 2 for x in q0_eb))
+        qn = math.hypot(*(float(x) for x in q0_eb))   # hypot: no overflow for huge components
         if abs(qn - 1.0) > 1e-6:
             raise ValueError(f"Navigator: q0_eb must be a unit quaternion, |q| = {qn!r}")
         self.L, self.omega_e = float(L), float(omega_e)

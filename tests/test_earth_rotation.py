@@ -15,7 +15,8 @@ def test_geodetic_round_trip(lat_deg, lon_deg, h):
     la, lo, hh = ecef_to_geodetic(r)
     assert abs(la - lat) < 1e-14 and abs(hh - h) < 1e-7
     assert abs(np.angle(np.exp(1j * (lo - lon)))) < 1e-14
-    assert np.allclose(ecef_to_geodetic_scalar(*r), (la, lo, hh), rtol=0, atol=1e-9)
+    la_s, lo_s, h_s = ecef_to_geodetic_scalar(*r)
+    assert abs(la_s - la) < 1e-15 and abs(lo_s - lo) < 1e-15 and abs(h_s - hh) < 1e-8
 
 
 def test_quaternion_helpers_agree():
