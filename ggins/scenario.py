@@ -1,0 +1,539 @@
+"""Scenarios: TOML files that describe one co-simulation run, strictly validated.
+
+A scenario file maps 1:1 onto the core dataclasses' keyword fields; their
+``dataclasses.fields`` and type annotations are the single source of truth for
+what is accepted, so a field added to a core class is immediately a valid key::
+
+    # <one-line description: what the scenario shows>      (first comment line)
+    duration = 120.0          # [s]    -> RunSettings
+    step = 0.01               # [s]
+    record_interval = 0.1     # [s]    rows written to the results file
+
+    [trajectory]              # ggins.trajectory.<kind>(**fields)
+    kind = "Flight"
+
+    [earth]                   # ggins.gravity.GravityField(base=<model>(**fields),
+    model = "ZonalEarth"      #                            anomalies=..., omega_e=...)
+    omega_e = 7.292115e-5
+    [[earth.anomalies]]       # ggins.gravity.BuriedMass(**fields), any number
+    lat_deg = 0.1
+    ...
+
+    [gradiometer]             # ggins.gradiometer.Gradiometer(L=...)
+    L = 0.1
+    [gradiometer.errors]      # ggins.gradiometer.InstrumentErrors(**fields)
+
+    [initial_errors]          # InitialErrors: navigator start minus truth
+    [expect]                  # Expect: bounds on peak errors, for CI
+
+Every problem (unknown key, wrong type, missing field, value refused by a
+constructor, TOML syntax) raises :class:`ScenarioError` whose message names
+the file, the dotted key and what was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import abc
+import difflib
+import importlib
+import importlib.resources
+import math
+import tomllib
+import types
+import typing
+from pathlib import Path
+from typing import Any
+
+#: Scenario run by ``ggins run`` when none is named.
+DEFAULT_SCENARIO = "flight"
+
+
+class ScenarioError(ValueError):
+    """A scenario file or name that cannot be used; the message is for the user."""
+
+
+# --------------------------------------------------------------------------- #
+# The scenario layer's own dataclasses (validated by the same machinery).
+# --------------------------------------------------------------------------- #
+
+@dataclasses.dataclass(frozen=True)
+class RunSettings:
+    """Top-level keys of a scenario file.
+
+    duration : run length [s], > 0
+    step : communication step h [s], > 0 (the navigator's sample interval)
+    record_interval : interval between rows of the results file [s]; rounded
+        to a whole number of steps (at least one). Peaks and finals are taken
+        over every step regardless.
+    """
+
+    duration: float
+    step: float
+    record_interval: float = 0.1
+
+
+@dataclasses.dataclass(frozen=True)
+class InitialErrors:
+    """Errors injected into the navigator's initial state (navigator − truth).
+
+    dr_e : position [m], ECEF axes
+    dv_e : Earth-relative velocity [m/s], ECEF axes
+    dg_e : gravity [m/s²], ECEF axes
+    dw_b : absolute angular rate [rad/s], body axes (the seed's δω, eq. 16)
+    attitude : small rotation vector φ [rad], body axes: q_nav = q_true ⊗ exp(φ/2)
+    """
+
+    dr_e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dv_e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dg_e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    dw_b: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    attitude: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def is_zero(self) -> bool:
+        return all(x == 0.0 for f in dataclasses.fields(self) for x in getattr(self, f.name))
+
+
+@dataclasses.dataclass(frozen=True)
+class Expect:
+    """Bounds on peak errors (absent = not checked), for users' CI.
+
+    position [m] (|δr|), velocity [m/s] (|δv|), gravity [m/s²] (|δg|),
+    attitude [rad] (rotation angle between true and navigated attitude),
+    rate [rad/s] (|δω|).
+    after [s]: the bounds apply to the peaks over t >= after (default 0: every
+    step). A streaming navigator's first reports are extrapolations from fewer
+    samples than its order needs (an O(h²) error at t = h that later commits
+    correct), so a tight bound may leave out the first few steps.
+    """
+
+    position: float | None = None
+    velocity: float | None = None
+    gravity: float | None = None
+    attitude: float | None = None
+    rate: float | None = None
+    after: float = 0.0
+
+    def bounds(self) -> dict[str, float]:
+        """The declared bounds, {name: value}, in field order (``after`` excluded)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name != "after" and getattr(self, f.name) is not None}
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A validated scenario: the core objects plus the run settings.
+
+    ``trajectory``, ``field`` (GravityField) and ``gradiometer`` are instances of
+    the core classes; ``text`` is the TOML source (so a truth FMU can be handed
+    the exact same scenario).
+    """
+
+    name: str
+    description: str
+    source: str
+    text: str
+    trajectory: Any
+    field: Any
+    gradiometer: Any
+    duration: float
+    step: float
+    record_interval: float
+    initial_errors: InitialErrors
+    expect: Expect
+
+    @property
+    def omega_e(self) -> float:
+        """Earth rate of the gravity field [rad/s]."""
+        return float(self.field.omega_e)
+
+    @property
+    def record_every(self) -> int:
+        """Rows are written every this many steps (>= 1)."""
+        return record_every(self.record_interval, self.step)
+
+    def truth(self, dt: float | None = None):
+        """The core ``Truth`` sampler for this scenario at sample interval dt [s]."""
+        from ggins.truth import Truth
+        return Truth(self.trajectory, self.field, self.gradiometer,
+                     self.step if dt is None else dt)
+
+    def with_run(self, *, duration: float | None = None, step: float | None = None,
+                 record_interval: float | None = None) -> "Scenario":
+        """A copy with run settings overridden (validated like the file's)."""
+        changes = {"duration": duration, "step": step, "record_interval": record_interval}
+        for key, value in changes.items():
+            if value is not None and not (isinstance(value, (int, float))
+                                          and math.isfinite(value) and value > 0):
+                raise ScenarioError(f"--{key.replace('_', '-')}: expected a positive "
+                                    f"number of seconds, got {value!r}")
+        return dataclasses.replace(self, **{k: float(v) for k, v in changes.items()
+                                            if v is not None})
+
+
+def record_every(record_interval: float, step: float) -> int:
+    """Whole number of steps between recorded rows (at least one)."""
+    return max(1, int(round(record_interval / step)))
+
+
+# --------------------------------------------------------------------------- #
+# Generic, annotation-driven conversion of TOML values.
+# --------------------------------------------------------------------------- #
+
+class _Ctx:
+    """Where we are: the file (for messages)."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def error(self, path: str, message: str) -> ScenarioError:
+        where = f"{self.source}: {path}" if path else self.source
+        return ScenarioError(f"{where}: {message}")
+
+
+def _toml_type(value: Any) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, int):
+        return "an integer"
+    if isinstance(value, float):
+        return "a float"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return f"an array of {len(value)}"
+    if isinstance(value, dict):
+        return "a table"
+    return type(value).__name__
+
+
+def _describe(tp: Any) -> str:
+    """Human-readable name of an annotation."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is str:
+        return "a string"
+    if tp is bool:
+        return "true or false"
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in args if a is not type(None))
+    if origin is tuple or tp is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"an array of {_describe(args[0]).removeprefix('a ').removeprefix('an ')}s"
+        if args:
+            return f"an array of {len(args)} numbers" if all(a in (float, int) for a in args) \
+                else f"an array of {len(args)} values"
+        return "an array"
+    if dataclasses.is_dataclass(tp):
+        return "a table"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp: Any, path: str, ctx: _Ctx) -> Any:
+    """Convert one TOML value to the annotated type, or raise ScenarioError."""
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any or tp is object:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        last: ScenarioError | None = None
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _convert(value, a, path, ctx)
+            except ScenarioError as exc:
+                last = exc
+        raise ctx.error(path, f"expected {_describe(tp)}, got {_toml_type(value)}") from last
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ctx.error(path, f"expected a number, got {_toml_type(value)} ({value!r})")
+        if not math.isfinite(value):
+            raise ctx.error(path, f"expected a finite number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ctx.error(path, f"expected an integer, got {_toml_type(value)} ({value!r})")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ctx.error(path, f"expected true or false, got {_toml_type(value)} ({value!r})")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ctx.error(path, f"expected a string, got {_toml_type(value)} ({value!r})")
+        return value
+    if origin is tuple or tp is tuple or tp is list or origin in (list, abc.Sequence):
+        if not isinstance(value, list):
+            raise ctx.error(path, f"expected {_describe(tp)}, got {_toml_type(value)} ({value!r})")
+        if origin is tuple and args and not (len(args) == 2 and args[1] is Ellipsis):
+            if len(value) != len(args):
+                raise ctx.error(path, f"expected {_describe(tp)}, got {_toml_type(value)}")
+            return tuple(_convert(v, a, f"{path}[{i}]", ctx)
+                         for i, (v, a) in enumerate(zip(value, args)))
+        item = args[0] if args else float
+        return tuple(_convert(v, item, f"{path}[{i}]", ctx) for i, v in enumerate(value))
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ctx.error(path, f"expected a table, got {_toml_type(value)} ({value!r})")
+        return _build(tp, value, path, ctx)
+    # An annotation we do not know: accept the TOML value as it is; the
+    # constructor has the last word (its ValueError is reported with the path).
+    return value
+
+
+def _field_type(cls: type, f: dataclasses.Field, hints: dict[str, Any]) -> Any:
+    tp = hints.get(f.name, f.type)
+    if isinstance(tp, str):
+        # Unresolvable string annotation: infer from the default value.
+        default = f.default if f.default is not dataclasses.MISSING else None
+        if isinstance(default, bool):
+            return bool
+        if isinstance(default, float):
+            return float
+        if isinstance(default, int):
+            return int
+        if isinstance(default, tuple):
+            return tuple[float, ...]
+        return Any
+    return tp
+
+
+def _hints(cls: type) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(cls)
+    except Exception:  # forward references the core does not export
+        return {}
+
+
+def _unknown_key(key: str, valid: list[str], path: str, ctx: _Ctx) -> ScenarioError:
+    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    return ctx.error(path, f"unknown key{hint} (valid keys here: {', '.join(valid)})")
+
+
+def _kwargs(cls: type, table: dict, prefix: str, ctx: _Ctx,
+            skip: tuple[str, ...] = (), extra: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Validate ``table`` against ``cls``'s init fields; return constructor kwargs.
+
+    ``skip``: fields filled by the caller (not accepted from the table).
+    ``extra``: table keys the caller handles itself (accepted, not converted).
+    """
+    hints = _hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init and f.name not in skip}
+    valid = [*extra, *fields]
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        path = f"{prefix}.{key}" if prefix else key
+        if key in extra:
+            continue
+        if key not in fields:
+            raise _unknown_key(key, valid, path, ctx)
+        out[key] = _convert(value, _field_type(cls, fields[key], hints), path, ctx)
+    for name, f in fields.items():
+        if name not in out and f.default is dataclasses.MISSING \
+                and f.default_factory is dataclasses.MISSING:
+            path = f"{prefix}.{name}" if prefix else name
+            raise ctx.error(path, f"missing required key (expected "
+                            f"{_describe(_field_type(cls, f, hints))})")
+    return out
+
+
+def _construct(cls: type, kwargs: dict, prefix: str, ctx: _Ctx) -> Any:
+    try:
+        return cls(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise ctx.error(prefix or "(top level)",
+                        f"invalid values: {exc}") from None
+
+
+def _build(cls: type, table: dict, prefix: str, ctx: _Ctx, **kw) -> Any:
+    return _construct(cls, _kwargs(cls, table, prefix, ctx, **kw), prefix, ctx)
+
+
+def _table(doc: dict, key: str, ctx: _Ctx, required: bool) -> dict:
+    if key not in doc:
+        if required:
+            raise ctx.error(key, "missing required table")
+        return {}
+    value = doc[key]
+    if not isinstance(value, dict):
+        raise ctx.error(key, f"expected a table [{key}], got {_toml_type(value)}")
+    return value
+
+
+def _choose(kinds: dict[str, type], table: dict, key: str, prefix: str, ctx: _Ctx) -> type:
+    path = f"{prefix}.{key}"
+    if key not in table:
+        raise ctx.error(path, f"missing required key (expected one of: {', '.join(kinds)})")
+    name = table[key]
+    if not isinstance(name, str):
+        raise ctx.error(path, f"expected a string (one of: {', '.join(kinds)}), "
+                        f"got {_toml_type(name)}")
+    if name not in kinds:
+        close = difflib.get_close_matches(name, list(kinds), n=1, cutoff=0.5)
+        hint = f"; did you mean '{close[0]}'?" if close else ""
+        raise ctx.error(path, f"unknown {key} '{name}'{hint} (expected one of: "
+                        f"{', '.join(kinds)})")
+    return kinds[name]
+
+
+# --------------------------------------------------------------------------- #
+# The registries of selectable core classes.
+# --------------------------------------------------------------------------- #
+
+def trajectory_kinds() -> dict[str, type]:
+    """Public dataclasses of ggins.trajectory that have a ``motion`` method."""
+    mod = importlib.import_module("ggins.trajectory")
+    return {name: obj for name, obj in vars(mod).items()
+            if isinstance(obj, type) and dataclasses.is_dataclass(obj)
+            and not name.startswith("_") and callable(getattr(obj, "motion", None))
+            and obj.__module__ == mod.__name__}
+
+
+def earth_models() -> dict[str, type]:
+    """Base gravity models of ggins.gravity (dataclasses with ``gravitation``,
+    other than the GravityField container and the BuriedMass anomaly)."""
+    mod = importlib.import_module("ggins.gravity")
+    return {name: obj for name, obj in vars(mod).items()
+            if isinstance(obj, type) and dataclasses.is_dataclass(obj)
+            and not name.startswith("_") and name not in ("GravityField", "BuriedMass")
+            and callable(getattr(obj, "gravitation", None))
+            and obj.__module__ == mod.__name__}
+
+
+# --------------------------------------------------------------------------- #
+# Loading.
+# --------------------------------------------------------------------------- #
+
+_TOP_TABLES = ("trajectory", "earth", "gradiometer", "initial_errors", "expect")
+
+
+def description_of(text: str) -> str:
+    """The first header comment line (without '#'), or ''."""
+    for line in text.splitlines():
+        s = line.strip()
+        if not s:
+            continue
+        if s.startswith("#"):
+            return s.lstrip("#").strip()
+        break
+    return ""
+
+
+def loads(text: str, source: str = "<string>", name: str | None = None) -> Scenario:
+    """Parse and validate a scenario from TOML text. ``source`` names it in messages."""
+    from ggins import gradiometer, gravity
+
+    ctx = _Ctx(source)
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ctx.error("", f"not valid TOML: {exc}") from None
+
+    settings_fields = [f.name for f in dataclasses.fields(RunSettings)]
+    for key, value in doc.items():
+        if key in _TOP_TABLES:
+            continue
+        if key not in settings_fields:
+            raise _unknown_key(key, [*settings_fields, *_TOP_TABLES], key, ctx)
+    run = _build(RunSettings, {k: v for k, v in doc.items() if k in settings_fields}, "", ctx)
+    for key in ("duration", "step", "record_interval"):
+        if getattr(run, key) <= 0:
+            raise ctx.error(key, f"expected a positive number of seconds, got {getattr(run, key)}")
+
+    # [trajectory]
+    tt = _table(doc, "trajectory", ctx, required=True)
+    tcls = _choose(trajectory_kinds(), tt, "kind", "trajectory", ctx)
+    trajectory = _build(tcls, tt, "trajectory", ctx, extra=("kind",))
+
+    # [earth] = GravityField(base=<model>(...), anomalies=(BuriedMass...), omega_e)
+    et = _table(doc, "earth", ctx, required=True)
+    mcls = _choose(earth_models(), et, "model", "earth", ctx)
+    gf_fields = [f.name for f in dataclasses.fields(gravity.GravityField)
+                 if f.init and f.name != "base"]
+    base = _build(mcls, et, "earth", ctx, extra=("model", *gf_fields))
+    anomalies = []
+    raw = et.get("anomalies", [])
+    if not isinstance(raw, list) or not all(isinstance(a, dict) for a in raw):
+        raise ctx.error("earth.anomalies", "expected an array of tables "
+                        "([[earth.anomalies]] with lat_deg, lon_deg, depth, mass)")
+    for i, a in enumerate(raw):
+        anomalies.append(_build(gravity.BuriedMass, a, f"earth.anomalies[{i}]", ctx))
+    gf_kwargs = _kwargs(gravity.GravityField,
+                        {k: v for k, v in et.items() if k in gf_fields and k != "anomalies"},
+                        "earth", ctx, skip=("base", "anomalies"))
+    field = _construct(gravity.GravityField,
+                       dict(base=base, anomalies=tuple(anomalies), **gf_kwargs), "earth", ctx)
+
+    # [gradiometer] (+ [gradiometer.errors] through the annotation of Gradiometer.errors)
+    gt = _table(doc, "gradiometer", ctx, required=False)
+    grad = _build(gradiometer.Gradiometer, gt, "gradiometer", ctx)
+
+    initial = _build(InitialErrors, _table(doc, "initial_errors", ctx, False),
+                     "initial_errors", ctx)
+    expect = _build(Expect, _table(doc, "expect", ctx, False), "expect", ctx)
+    for key, bound in expect.bounds().items():
+        if bound <= 0:
+            raise ctx.error(f"expect.{key}", f"expected a positive bound, got {bound}")
+    if not 0.0 <= expect.after < run.duration:
+        raise ctx.error("expect.after", f"expected a time in [0, duration = {run.duration}) s, "
+                        f"got {expect.after}")
+
+    if name is None:
+        name = Path(source).stem if source and not source.startswith("<") else "scenario"
+    return Scenario(name=name, description=description_of(text), source=source, text=text,
+                    trajectory=trajectory, field=field, gradiometer=grad,
+                    duration=run.duration, step=run.step,
+                    record_interval=run.record_interval,
+                    initial_errors=initial, expect=expect)
+
+
+def _shipped():
+    """The shipped scenarios folder: package data when installed, else the
+    source checkout's top-level scenarios/ (running from a clone)."""
+    try:
+        return importlib.resources.files("ggins.scenarios")
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def shipped() -> dict[str, str]:
+    """Shipped scenarios: {name: one-line description}, sorted by name."""
+    out = {}
+    for entry in sorted(_shipped().iterdir(), key=lambda e: e.name):
+        if entry.name.endswith(".toml"):
+            out[entry.name[:-5]] = description_of(entry.read_text(encoding="utf-8"))
+    return out
+
+
+def load(name_or_path: str | Path | None = None) -> Scenario:
+    """Load a scenario by shipped name (``flight``) or by file path.
+
+    None loads :data:`DEFAULT_SCENARIO`. An existing file path wins over a
+    shipped name.
+    """
+    if name_or_path is None:
+        name_or_path = DEFAULT_SCENARIO
+    p = Path(name_or_path)
+    if p.is_file():
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{p}: cannot read: {exc}") from None
+        return loads(text, source=str(p), name=p.stem)
+    if p.exists():
+        raise ScenarioError(f"{p}: not a file")
+    key = p.name[:-5] if p.name.endswith(".toml") else p.name
+    entry = _shipped() / f"{key}.toml"
+    if p.parent == Path(".") and entry.is_file():
+        return loads(entry.read_text(encoding="utf-8"), source=f"{key}.toml", name=key)
+    names = list(shipped())
+    close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise ScenarioError(f"{name_or_path}: no such scenario file, nor a shipped scenario "
+                        f"of that name{hint} (shipped: {', '.join(names)}; see 'ggins scenarios')")

@@ -1,0 +1,253 @@
+"""The ``ggins`` command: run end to end, [expect] bounds and JUnit, user errors
+without tracebacks, Ctrl-C, build/validate/scenarios and the errors dispatch."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from ggins import cli
+from ggins.results import read_results
+from ggins.scenario import load, shipped
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run_cli(*argv):
+    return cli.main([str(a) for a in argv])
+
+
+def _env():
+    env = dict(os.environ, MPLBACKEND="Agg")
+    env["PYTHONPATH"] = os.pathsep.join([str(ROOT), env.get("PYTHONPATH", "")])
+    env.pop("GGINS_DEBUG", None)
+    return env
+
+
+def ggins_subprocess(*argv, **kw):
+    return subprocess.run([sys.executable, "-m", "ggins.cli", *map(str, argv)],
+                          capture_output=True, text=True, env=_env(), timeout=300, **kw)
+
+
+# --------------------------------------------------------------------------- run
+
+def test_run_the_default_scenario_end_to_end(tmp_path, built_fmus, capsys):
+    out = tmp_path / "out"
+    assert run_cli("run", "--duration", "2", "--out", out, "--fmu-dir", built_fmus) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("flight: complete")
+    for label in ("position", "velocity", "gravity", "attitude", "rate"):
+        assert label in printed
+    res = read_results(out / "results.csv")
+    assert res.complete and res.meta["mode"] == "fmu" and res.meta["scenario"] == "flight"
+    assert res["t"][-1] == pytest.approx(2.0)
+    png = (out / "errors.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert (out / "scenario.toml").read_text() == load("flight").text
+    assert "flight: complete" in (out / "summary.txt").read_text()
+    assert not list(out.glob("*.partial"))
+
+
+def test_run_builds_missing_fmus(tmp_path, capsys):
+    fmus = tmp_path / "fmus"
+    assert run_cli("run", "tumbling", "--duration", "0.2", "--out", tmp_path / "o",
+                   "--fmu-dir", fmus, "--no-plot") == 0
+    assert "building" in capsys.readouterr().err
+    assert (fmus / "GGTruth.fmu").is_file() and (fmus / "GGNavigator.fmu").is_file()
+    assert cli.stale_fmus(fmus) == []
+    assert not (tmp_path / "o" / "errors.png").exists()      # --no-plot
+
+
+def test_stale_fmus_are_detected(tmp_path, built_fmus):
+    import shutil
+    assert cli.stale_fmus(built_fmus) == []
+    d = tmp_path / "f"
+    d.mkdir()
+    (d / "GGTruth.fmu").write_bytes(b"not an fmu")                       # unreadable build id
+    shutil.copy2(built_fmus / "GGNavigator.fmu", d / "GGNavigator.fmu")
+    assert cli.stale_fmus(d) == ["GGTruth"]
+    (d / "GGTruth.fmu").unlink()
+    assert cli.stale_fmus(d) == ["GGTruth"]                              # missing
+    past = time.time() - 10 * 365 * 86400                                # older than its script
+    os.utime(d / "GGNavigator.fmu", (past, past))
+    assert "GGNavigator" in cli.stale_fmus(d)
+
+
+def test_run_in_process_with_overrides(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert run_cli("run", "paper_equator", "--in-process", "--duration", "1", "--step", "0.02",
+                   "--record-interval", "0.5", "--out", out, "--no-plot") == 0
+    res = read_results(out / "results.csv")
+    assert res.meta["mode"] == "in-process" and res.meta["step"] == "0.02"
+    assert list(res["t"]) == [0.0, 0.5, 1.0]
+    assert "all 3 [expect] bounds met" in capsys.readouterr().out
+
+
+def _strict_flight(tmp_path, bound="1e-30"):
+    text = load("flight").text
+    text = text.replace("position = 1e-4", f"position = {bound}")
+    path = tmp_path / "strict.toml"
+    path.write_text(text)
+    return path
+
+
+def test_expect_exceeded_exits_nonzero_says_which_and_writes_junit(tmp_path, capsys):
+    junit = tmp_path / "report" / "junit.xml"
+    code = run_cli("run", _strict_flight(tmp_path), "--in-process", "--duration", "1",
+                   "--out", tmp_path / "o", "--no-plot", "--junit", junit)
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "FAIL [expect] peak position error" in err and "1.000e-30" in err
+    assert "velocity" not in err
+    root = ET.parse(junit).getroot()
+    suite = root.find("testsuite")
+    assert suite.get("name") == "ggins.strict" and suite.get("failures") == "1"
+    cases = {c.get("name"): c for c in suite.iter("testcase")}
+    assert cases["peak position error <= 1e-30"].find("failure") is not None
+    assert cases["peak velocity error <= 1e-06"].find("failure") is None
+    assert cases["run completes"].find("error") is None
+    assert read_results(tmp_path / "o" / "results.csv").complete   # the results are fine
+
+
+def test_expect_met_writes_a_passing_junit(tmp_path):
+    junit = tmp_path / "j.xml"
+    assert run_cli("run", _strict_flight(tmp_path, "1.0"), "--in-process", "--duration",
+                   "0.5", "--out", tmp_path / "o", "--no-plot", "--junit", junit) in (0, 1)
+    suite = ET.parse(junit).getroot().find("testsuite")
+    cases = {c.get("name"): c for c in suite.iter("testcase")}
+    assert cases["peak position error <= 1"].find("failure") is None
+
+
+# --------------------------------------------------------------------------- user errors
+
+@pytest.mark.parametrize("argv, needle", [
+    (["run", "flihgt"], "did you mean 'flight'"),
+    (["run", "no/such.toml"], "no such scenario"),
+    (["run", "--duration", "-1"], "positive number"),
+    (["run", "--step", "abc"], "expected a number"),
+    (["run", "--frobnicate"], "unrecognized arguments"),
+    (["fly"], "invalid choice"),
+])
+def test_user_errors_exit_2_with_a_message(argv, needle, capsys):
+    assert run_cli(*argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+
+
+def test_a_bad_scenario_file_names_file_and_key(tmp_path, capsys):
+    p = tmp_path / "bad.toml"
+    p.write_text(load("flight").text.replace("wobble_deg", "wobble_dg"))
+    out = tmp_path / "o"
+    assert run_cli("run", p, "--out", out, "--in-process") == 2
+    err = capsys.readouterr().err
+    assert str(p) in err and "trajectory.wobble_dg" in err and "'wobble_deg'" in err
+    assert not out.exists() or not any(out.iterdir())             # nothing written
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert run_cli() == 2
+    assert "usage: ggins" in capsys.readouterr().err
+
+
+def test_a_failed_run_leaves_no_result_looking_complete(tmp_path, capsys, monkeypatch):
+    from ggins import cosim
+    out = tmp_path / "o"
+    out.mkdir()
+    for name in ("results.csv", "errors.png", "summary.txt"):     # an earlier run's products
+        (out / name).write_text("old")
+
+    def boom(self, t, h):
+        if t > 0.5:
+            raise cosim.CosimError("navigator refused the step at t = 0.51 s: test")
+        self._nav.step(self._u, h)
+
+    monkeypatch.setattr(cosim._InProcessNav, "step", boom)
+    junit = tmp_path / "junit.xml"
+    assert run_cli("run", "--in-process", "--duration", "2", "--out", out,
+                   "--junit", junit) == 1
+    err = capsys.readouterr().err
+    assert "the run failed" in err and "Traceback" not in err
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv.partial"]
+    assert read_results(out / "results.csv.partial").status.startswith("partial (failed")
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert suite.get("errors") == "1"
+    assert "t = 0.51 s" in suite.find("testcase/error").get("message")
+
+
+def test_no_traceback_reaches_the_user_from_the_console(tmp_path):
+    p = tmp_path / "bad.toml"
+    p.write_text("duration = [")
+    r = ggins_subprocess("run", p, "--in-process")
+    assert r.returncode == 2
+    assert "not valid TOML" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ctrl_c_exits_130_and_leaves_a_marked_partial_file(tmp_path):
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "ggins.cli", "run", "flight", "--in-process",
+                             "--duration", "600", "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=_env())
+    partial = out / "results.csv.partial"
+    deadline = time.time() + 120
+    try:
+        while not (partial.exists() and partial.stat().st_size > 50_000):
+            assert proc.poll() is None, proc.communicate()
+            assert time.time() < deadline, "the run never started writing"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    assert not (out / "results.csv").exists()
+    res = read_results(partial)
+    assert not res.complete and "interrupted" in res.status
+    assert 0 < res["t"][-1] < 600
+    assert (out / "errors.png").exists()       # the plot of what was run, titled PARTIAL
+
+
+# --------------------------------------------------------------------------- other commands
+
+def test_scenarios_lists_names_with_descriptions(capsys):
+    assert run_cli("scenarios") == 0
+    out = capsys.readouterr().out
+    for name, desc in shipped().items():
+        assert any(line.startswith(name) and desc in line for line in out.splitlines())
+    assert "(default)" in next(line for line in out.splitlines() if line.startswith("flight "))
+
+
+def test_build_and_validate(tmp_path, capsys):
+    d = tmp_path / "fmus"
+    assert run_cli("build", "--out", d, "--no-systems") == 0
+    assert (d / "GGNavigator.fmu").is_file() and (d / "GGTruth.fmu").is_file()
+    capsys.readouterr()
+    assert run_cli("validate", "--fmu-dir", d) == 0
+    out = capsys.readouterr().out
+    assert out.count(": valid") == 2
+
+
+def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch):
+    import shutil
+    d = tmp_path / "f"
+    shutil.copytree(built_fmus, d)
+    monkeypatch.setattr(cli, "stale_fmus", lambda fmu_dir: [])    # do not rebuild it
+    (d / "GGTruth.fmu").write_bytes(b"PK\x05\x06" + b"\0" * 18)    # an empty zip
+    assert run_cli("validate", "--fmu-dir", d) == 1
+    assert "GGTruth.fmu: " in capsys.readouterr().out
+
+
+def test_errors_dispatches_to_the_error_analysis(monkeypatch):
+    import ggins.errors
+    seen = []
+    monkeypatch.setattr(ggins.errors, "cli_main", lambda argv: seen.append(argv) or 7,
+                        raising=False)
+    assert run_cli("errors", "--foo", "bar") == 7
+    assert seen == [["--foo", "bar"]]
