@@ -37,10 +37,10 @@ BUILD_INFO = "ggnavigator_build.json"
 
 try:  # an exception escaping this module's import would crash the host
     import ggins
-    from ggins import fmubuild as _fb
+    from ggins import fmuslave
     _IMPORT_ERROR = None
 except Exception as _exc:  # noqa: BLE001
-    ggins = _fb = None
+    ggins = fmuslave = None
     _IMPORT_ERROR = f"{type(_exc).__name__}: {_exc}"
 
 _P, _I, _O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
@@ -51,11 +51,11 @@ def _check_build(resources):
     """(build info or None, problem message or None)."""
     if _IMPORT_ERROR is not None:
         return None, f"cannot import ggins ({_IMPORT_ERROR})"
-    return _fb.check_build(resources, BUILD_INFO)
+    return fmuslave.check_build(resources, BUILD_INFO)
 
 
 def _specs(defaults):
-    S = _fb.RealSpec
+    S = fmuslave.RealSpec
     specs = [
         S("L", _P, _FIXED, defaults.get("L", 0.1), "m",
           "gradiometer baseline: distance between the two triads of a pair [m], > 0"),
@@ -75,9 +75,9 @@ def _specs(defaults):
                        "(scalar first; must be unit to 1e-6)"))
     for name in ggins.INPUT_NAMES:
         specs.append(S(name, _I, _CONT, 0.0, "m/s2",
-                       _fb.reading_description(name) + "; the value at the start of the step"))
+                       fmuslave.reading_description(name) + "; the value at the start of the step"))
     for name in ggins.OUTPUT_NAMES:
-        unit, text = _fb.STATE_OUTPUTS[name]
+        unit, text = fmuslave.STATE_OUTPUTS[name]
         specs.append(S(name, _O, _CONT, 0.0, unit, "navigated " + text))
     return specs
 
@@ -108,7 +108,7 @@ class GGNavigator(Fmi2Slave):
                 return
             self._build_id = info["build_id"]
             self.version = info.get("ggins_version")
-            self._rt = _fb.SlaveRuntime(self, MODEL, _specs(info["defaults"]))
+            self._rt = fmuslave.SlaveRuntime(self, MODEL, _specs(info["defaults"]))
             self._par = [i for i, c in enumerate(self._rt.causality) if c == "parameter"]
             self._in0 = self._rt.index[ggins.INPUT_NAMES[0]]
             self._out0 = self._rt.index[ggins.OUTPUT_NAMES[0]]
@@ -122,7 +122,7 @@ class GGNavigator(Fmi2Slave):
             raise RuntimeError(f"{MODEL}: cannot build the model description: {self._refusal}")
         root = super().to_xml(model_options)
         starts = {n: self._rt.v[i] for n, i in self._rt.index.items()}
-        return _fb.finish_model_description(root, self._rt.units, starts)
+        return fmuslave.finish_model_description(root, self._rt.units, starts)
 
     # -- helpers ---------------------------------------------------------------
     def _refuse(self, message):
@@ -184,7 +184,7 @@ class GGNavigator(Fmi2Slave):
             except (ValueError, ArithmeticError) as exc:   # overflow of absurd values too
                 self._build_error = f"invalid parameters: {exc}"
             else:
-                if _fb.all_finite(y):
+                if fmuslave.all_finite(y):
                     self._nav = nav
                     v[self._out0:self._out0 + self._nout] = y
                 else:
@@ -233,7 +233,7 @@ class GGNavigator(Fmi2Slave):
                 return False
             v, i0 = self._rt.v, self._in0
             u = v[i0:i0 + 18]
-            if not _fb.all_finite(u):
+            if not fmuslave.all_finite(u):
                 bad = ", ".join(f"{self._rt.names[i0 + j]} = {x!r}" for j, x in enumerate(u)
                                 if not math.isfinite(x))
                 self._log(f"doStep(t={current_time!r} s): non-finite input {bad}; "
@@ -243,7 +243,7 @@ class GGNavigator(Fmi2Slave):
             try:
                 nav.step(u, step_size)
                 y = nav.outputs()
-                if not _fb.all_finite(y):
+                if not fmuslave.all_finite(y):
                     bad = [n for n, x in zip(ggins.OUTPUT_NAMES, y) if not math.isfinite(x)]
                     raise ValueError(f"the step gives non-finite outputs {', '.join(bad)} "
                                      "(readings out of any physical range?)")
@@ -353,13 +353,13 @@ class GGNavigator(Fmi2Slave):
     @staticmethod
     def _fmu_state_to_bytes(state):
         try:
-            return _fb.state_to_bytes(state)
+            return fmuslave.state_to_bytes(state)
         except Exception:  # noqa: BLE001 (static: cannot log; an empty blob is refused on restore)
             return b""
 
     @staticmethod
     def _fmu_state_from_bytes(blob):
         try:
-            return _fb.state_from_bytes(blob)
+            return fmuslave.state_from_bytes(blob)
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"{type(exc).__name__}: {exc}"}

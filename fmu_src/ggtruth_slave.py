@@ -44,10 +44,10 @@ DEFAULT_SCENARIO = "flight"
 
 try:  # an exception escaping this module's import would crash the host
     import ggins
-    from ggins import fmubuild as _fb
+    from ggins import fmuslave
     _IMPORT_ERROR = None
 except Exception as _exc:  # noqa: BLE001
-    ggins = _fb = None
+    ggins = fmuslave = None
     _IMPORT_ERROR = f"{type(_exc).__name__}: {_exc}"
 
 _P, _O = Fmi2Causality.parameter, Fmi2Causality.output
@@ -58,11 +58,11 @@ def _check_build(resources):
     """(build info or None, problem message or None)."""
     if _IMPORT_ERROR is not None:
         return None, f"cannot import ggins ({_IMPORT_ERROR})"
-    return _fb.check_build(resources, BUILD_INFO)
+    return fmuslave.check_build(resources, BUILD_INFO)
 
 
 def _specs():
-    S = _fb.RealSpec
+    S = fmuslave.RealSpec
     specs = [
         S("dt", _P, _FIXED, -1.0, "s", "instrument sample interval [s]; must equal the "
           "communication step; negative: the scenario's step"),
@@ -76,9 +76,9 @@ def _specs():
         specs.append(S("bias" + name[1:], _P, _FIXED, 0.0, "m/s2",
                        f"bias added to the scenario's bias of channel {name} [m/s2]"))
     for name in ggins.INPUT_NAMES:
-        specs.append(S(name, _O, _CONT, 0.0, "m/s2", _fb.reading_description(name)))
+        specs.append(S(name, _O, _CONT, 0.0, "m/s2", fmuslave.reading_description(name)))
     for name in ggins.OUTPUT_NAMES:
-        unit, text = _fb.STATE_OUTPUTS[name]
+        unit, text = fmuslave.STATE_OUTPUTS[name]
         specs.append(S(name, _O, _CONT, 0.0, unit, "true " + text))
     return specs
 
@@ -112,7 +112,7 @@ class GGTruth(Fmi2Slave):
                 return
             self._build_id = info["build_id"]
             self.version = info.get("ggins_version")
-            self._rt = _fb.SlaveRuntime(self, MODEL, _specs())
+            self._rt = fmuslave.SlaveRuntime(self, MODEL, _specs())
             self._par = [i for i, c in enumerate(self._rt.causality) if c == "parameter"]
             self._ro = self._rt.index[ggins.INPUT_NAMES[0]]
             self._nro = len(ggins.INPUT_NAMES)
@@ -138,7 +138,7 @@ class GGTruth(Fmi2Slave):
             raise RuntimeError(f"{MODEL}: cannot build the model description: {self._refusal}")
         root = super().to_xml(model_options)
         starts = {n: self._rt.v[i] for n, i in self._rt.index.items()}
-        return _fb.finish_model_description(root, self._rt.units, starts)
+        return fmuslave.finish_model_description(root, self._rt.units, starts)
 
     # -- helpers ---------------------------------------------------------------
     def _refuse(self, message):
@@ -212,7 +212,7 @@ class GGTruth(Fmi2Slave):
         """Outputs <- sample k; raises ValueError (outputs unchanged) if not finite."""
         readings, state = self._stream.at(self._k)
         r, s = readings.tolist(), state.tolist()
-        if not (_fb.all_finite(r) and _fb.all_finite(s)):
+        if not (fmuslave.all_finite(r) and fmuslave.all_finite(s)):
             bad = [n for n, x in zip((*ggins.INPUT_NAMES, *ggins.OUTPUT_NAMES), r + s)
                    if not math.isfinite(x)]
             raise ValueError(f"non-finite outputs {', '.join(bad)} at t = "
@@ -428,13 +428,13 @@ class GGTruth(Fmi2Slave):
     @staticmethod
     def _fmu_state_to_bytes(state):
         try:
-            return _fb.state_to_bytes(state)
+            return fmuslave.state_to_bytes(state)
         except Exception:  # noqa: BLE001 (static: cannot log; an empty blob is refused on restore)
             return b""
 
     @staticmethod
     def _fmu_state_from_bytes(blob):
         try:
-            return _fb.state_from_bytes(blob)
+            return fmuslave.state_from_bytes(blob)
         except Exception as exc:  # noqa: BLE001
             return {"invalid": f"{type(exc).__name__}: {exc}"}
