@@ -1,11 +1,16 @@
 """The FMI plumbing both pythonfmu slaves share (runs inside the FMUs).
 
+- ``GGSlave``: the lifecycle both slaves share (build check, modes, refusals,
+  logging, getters/setters, FMU state); a slave declares its variables and
+  implements a few hooks. Every callback catches its exceptions and logs them:
+  in pythonfmu 0.7.0 an exception escaping a callback becomes fmi2Fatal with
+  the message lost, and the wrapper frees the Python instance, so later calls
+  can crash the host. It has no other way to return fmi2Error from
+  exitInitializationMode either, so a refusal is an error-status log message
+  there, and every later doStep returns fmi2Discard.
 - ``SlaveRuntime``: all Real variables of a slave in one list indexed by value
   reference, so ``setReal``/``getReal`` cost one list operation per value, plus
-  logging. Every callback of the slaves catches its exceptions and logs them: in
-  pythonfmu 0.7.0 an exception escaping a callback becomes fmi2Fatal with the
-  message lost, and the wrapper frees the Python instance, so later calls can
-  crash the host.
+  logging.
 - ``finish_model_description``: units, exact start values and InitialUnknowns
   that pythonfmu does not write (needed for ``fmpy validate``).
 - ``check_build``: refuses a ``ggins`` imported by another FMU of another build.
@@ -22,7 +27,12 @@ import pickle
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
-from .fmubuild import UNITS, imported_build_id
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
+
+from .fmubuild import DEFAULT_EXPERIMENT, UNITS, imported_build_id
+
 
 def finish_model_description(root: Element, units: dict[str, str],
                              starts: dict[str, float]) -> Element:
@@ -140,6 +150,13 @@ STATE_OUTPUTS = {
 _TRIAD_AT = {1: "-L/2 x", 2: "+L/2 x", 3: "-L/2 y", 4: "+L/2 y", 5: "-L/2 z", 6: "+L/2 z"}
 
 
+def state_specs(word: str) -> list:
+    """RealSpecs of the state outputs (OUTPUT_NAMES), described as "<word> <quantity>"."""
+    from . import OUTPUT_NAMES
+    return [RealSpec(n, Fmi2Causality.output, Fmi2Variability.continuous, 0.0,
+                     STATE_OUTPUTS[n][0], f"{word} {STATE_OUTPUTS[n][1]}") for n in OUTPUT_NAMES]
+
+
 def reading_description(name: str) -> str:
     """Description of accelerometer channel ``a<i>_<axis>``."""
     i, ax = int(name[1]), name[3]
@@ -192,8 +209,6 @@ class SlaveRuntime:
     """
 
     def __init__(self, slave, model: str, specs: list):
-        from pythonfmu import Real
-
         self.slave, self.model = slave, model
         self.v = [s.start for s in specs]
         self.n = len(specs)
@@ -213,7 +228,6 @@ class SlaveRuntime:
 
     # -- logging ---------------------------------------------------------------
     def log(self, msg: str, status: str = "ok") -> None:
-        from pythonfmu.enums import Fmi2Status
         self.slave.log(f"{self.model}: {msg}", getattr(Fmi2Status, status))
 
     def log_exception(self, where: str, exc: BaseException, status: str = "error") -> None:
@@ -251,3 +265,301 @@ class SlaveRuntime:
                          f"(value {x!r} ignored)", "warning")
             else:
                 self.log(f"setReal: no Real variable with value reference {vr}", "error")
+
+
+class GGSlave(Fmi2Slave):
+    """The lifecycle both slaves share; no callback raises (see the module docstring).
+
+    A slave sets ``MODEL``, ``BUILD_INFO`` and ``NOUN`` (what "is at t" in the
+    skipped-step message) and implements the hooks ``_specs(info)`` (its Reals),
+    ``_attach(info)`` (indices, non-Real parameters), ``_build()`` (model from
+    the parameters, outputs at t0; returns the refusal message or None),
+    ``_advance(t, h)`` (one doStep once running), ``_snapshot()`` /
+    ``_restore(state)`` (its part of the FMU state) and, when the model depends
+    on more than the Reals, ``_key()``.
+    Modes: instantiated -> initialising -> initialised | refused | terminated.
+    """
+
+    MODEL = BUILD_INFO = NOUN = None
+    author = "ggins"
+    default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._rt = None          # SlaveRuntime (values table, logging)
+        self._t0 = 0.0
+        self._mode = "instantiated"
+        self._refusal = None
+        self._build_id = None
+        self._built_key = self._build_error = None   # parameters the model was built from
+        self._others = {}        # "Integer"/"String" -> (value reference, attribute, setter)
+        try:
+            info, problem = check_build(self.resources, self.BUILD_INFO)
+            if problem is not None:
+                self._refuse(problem)
+                return
+            self._build_id = info["build_id"]
+            self.version = info.get("ggins_version")
+            self._rt = SlaveRuntime(self, self.MODEL, self._specs(info))
+            self._par = [i for i, c in enumerate(self._rt.causality) if c == "parameter"]
+            self._attach(info)
+        except Exception as exc:  # noqa: BLE001
+            self._refuse(f"instantiation failed: {type(exc).__name__}: {exc}")
+
+    # -- hooks -----------------------------------------------------------------
+    def _specs(self, info) -> list:
+        raise NotImplementedError
+
+    def _attach(self, info) -> None:
+        pass
+
+    def _key(self):
+        return tuple(self._rt.v[i] for i in self._par)
+
+    def _build(self):
+        raise NotImplementedError
+
+    def _advance(self, current_time, step_size) -> bool:
+        raise NotImplementedError
+
+    def _snapshot(self) -> dict:
+        return {}
+
+    def _restore(self, state) -> None:
+        pass
+
+    # -- model description -----------------------------------------------------
+    def to_xml(self, model_options=dict()):
+        if self._rt is None:  # build time only: fail the build with the reason
+            raise RuntimeError(f"{self.MODEL}: cannot build the model description: "
+                               f"{self._refusal}")
+        root = super().to_xml(model_options)
+        starts = {n: self._rt.v[i] for n, i in self._rt.index.items()}
+        return finish_model_description(root, self._rt.units, starts)
+
+    # -- helpers ---------------------------------------------------------------
+    def _refuse(self, message):
+        self._mode, self._refusal = "refused", message
+        self.log(f"{self.MODEL}: refused: {message}", Fmi2Status.error)
+
+    def _log(self, msg, status="ok"):
+        if self._rt is not None:
+            self._rt.log(msg, status)
+        else:
+            self.log(f"{self.MODEL}: {msg}", getattr(Fmi2Status, status))
+
+    def _params(self, v=None):
+        """{name: value} of the Real parameters (of the values table ``v``)."""
+        v = self._rt.v if v is None else v
+        return {self._rt.names[i]: v[i] for i in self._par}
+
+    def _finite_params(self):
+        """(Real parameters {name: value}, None or a message naming the non-finite ones)."""
+        p = self._params()
+        bad = [f"{k} = {x!r}" for k, x in p.items() if not math.isfinite(x)]
+        return p, ("parameters not finite: " + ", ".join(bad) if bad else None)
+
+    def _discard(self, current_time, what):
+        self._log(f"doStep(t={current_time!r} s): {what}; step refused, state unchanged",
+                  "discard")
+        return False
+
+    def _out_of_step(self, current_time, expected, step_size):
+        """Log and return True unless current_time is the model's time (to a quarter step)."""
+        if abs(current_time - expected) <= 0.25 * step_size:
+            return False
+        self._discard(current_time, f"the {self.NOUN} is at t = {expected!r} s; a step was "
+                      "skipped or repeated without restoring the FMU state")
+        return True
+
+    def _add_parameter(self, var_type, name, convert, description):
+        """Register the non-Real fixed parameter held in attribute ``name``."""
+        kind = var_type.__name__
+
+        def setter(value):
+            if self._mode not in ("instantiated", "initialising"):
+                self._log(f"set{kind}: parameter {name} cannot be set now (value {value!r} "
+                          "ignored)", "warning")
+            else:
+                setattr(self, name, convert(value))
+
+        var = var_type(name, causality=Fmi2Causality.parameter,
+                       variability=Fmi2Variability.fixed, description=description,
+                       getter=lambda: getattr(self, name), setter=setter)
+        self.register_variable(var)
+        self._others[kind] = (var.value_reference, name, setter)
+
+    def _get_other(self, kind, vrs, default):
+        try:
+            if kind not in self._others:
+                self._log(f"get{kind}: this FMU has no variables of that type (value "
+                          f"references {list(vrs)})", "error")
+                return [default] * len(vrs)
+            vr_ok, name, _ = self._others[kind]
+            out = []
+            for vr in vrs:
+                if vr == vr_ok:
+                    out.append(getattr(self, name))
+                else:
+                    self._log(f"get{kind}: no such variable with value reference {vr}", "error")
+                    out.append(default)
+            return out
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"get{kind}: {type(exc).__name__}: {exc}", "error")
+            return [default] * len(vrs)
+
+    def _set_other(self, kind, vrs, values):
+        try:
+            if kind not in self._others:
+                self._log(f"set{kind}: this FMU has no variables of that type (value "
+                          f"references {list(vrs)})", "error")
+                return
+            vr_ok, _, setter = self._others[kind]
+            for vr, x in zip(vrs, values):
+                if vr == vr_ok:
+                    setter(x)
+                else:
+                    self._log(f"set{kind}: no such variable with value reference {vr}", "error")
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"set{kind}: {type(exc).__name__}: {exc}", "error")
+
+    def _prepare(self):
+        """Build the model from the current parameters and publish the outputs at t0.
+
+        Called when outputs are read in Initialization Mode (FMI allows it, and
+        masters such as fmpy's container propagate connections there) and at its
+        end; rebuilt only when a parameter changed. Returns the refusal message,
+        or None.
+        """
+        key = self._key()
+        if key == self._built_key:
+            return self._build_error
+        self._built_key, self._build_error = key, None
+        self._build_error = self._build()
+        if self._build_error is not None and self._mode == "initialising":
+            self._log(f"initialisation: {self._build_error}", "error")
+        return self._build_error
+
+    # -- FMI callbacks (none may raise) ----------------------------------------
+    def setup_experiment(self, start_time=0.0, stop_time=None, tolerance=None):
+        try:
+            if not math.isfinite(start_time):
+                self._refuse(f"setupExperiment: start time {start_time!r} is not finite")
+            else:
+                self._t0 = float(start_time)
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"setupExperiment: {type(exc).__name__}: {exc}", "error")
+
+    def enter_initialization_mode(self):
+        if self._mode == "instantiated":
+            self._mode = "initialising"
+
+    def exit_initialization_mode(self):
+        try:
+            if self._mode == "refused":
+                self._log(f"exitInitializationMode: refused earlier: {self._refusal}", "error")
+                return
+            self._mode = "exiting"      # _prepare logs once, as the refusal below
+            problem = self._prepare()
+            if problem is not None:
+                self._refuse(problem)
+                return
+            self._rt.end_initialisation()
+            self._mode = "initialised"
+        except Exception as exc:  # noqa: BLE001
+            self._refuse(f"exitInitializationMode: {type(exc).__name__}: {exc}")
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._mode != "initialised":
+                self._log(f"doStep(t={current_time!r} s): not running ({self._mode}"
+                          + (f": {self._refusal}" if self._refusal else "") + ")", "error")
+                return False
+            return self._advance(current_time, step_size)
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"doStep(t={current_time!r} s): {type(exc).__name__}: {exc}", "error")
+            return False
+
+    def terminate(self):
+        if self._mode == "initialised":
+            self._mode = "terminated"
+
+    def get_real(self, vrs):
+        try:
+            if self._mode == "initialising":
+                self._prepare()
+            return self._rt.get_real(vrs)
+        except Exception as exc:  # noqa: BLE001 (also: refused at instantiation)
+            self._log(f"getReal: {type(exc).__name__}: {exc}", "error")
+            return [math.nan] * len(vrs)
+
+    def set_real(self, vrs, values):
+        try:
+            self._rt.set_real(vrs, values)
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"setReal: {type(exc).__name__}: {exc}", "error")
+
+    def get_integer(self, vrs):
+        return self._get_other("Integer", vrs, 0)
+
+    def get_boolean(self, vrs):
+        return self._get_other("Boolean", vrs, False)
+
+    def get_string(self, vrs):
+        return self._get_other("String", vrs, "")
+
+    def set_integer(self, vrs, values):
+        self._set_other("Integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._set_other("Boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._set_other("String", vrs, values)
+
+    # -- FMU state: the WHOLE internal state, so a rollback continues bit-identically
+    def _get_fmu_state(self):
+        try:
+            rt = self._rt
+            return {"model": self.MODEL, "build_id": self._build_id,
+                    "mode": self._mode, "refusal": self._refusal, "t0": self._t0,
+                    "v": list(rt.v) if rt else None,
+                    "writable": list(rt.writable) if rt else None, **self._snapshot()}
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"getFMUstate: {type(exc).__name__}: {exc}", "error")
+            return {"invalid": f"getFMUstate failed: {exc}"}
+
+    def _set_fmu_state(self, state):
+        try:
+            if not isinstance(state, dict) or "invalid" in state:
+                why = state.get("invalid") if isinstance(state, dict) else repr(type(state))
+                self._log(f"setFMUstate: unusable state ({why}); state unchanged", "error")
+                return
+            if state.get("model") != self.MODEL or state.get("build_id") != self._build_id:
+                self._log(f"setFMUstate: state of {state.get('model')} build "
+                          f"{state.get('build_id')} cannot be restored into {self.MODEL} build "
+                          f"{self._build_id}; state unchanged", "error")
+                return
+            if self._rt is None:
+                self._log("setFMUstate: instance refused earlier; state unchanged", "error")
+                return
+            self._restore(state)
+            self._rt.v[:] = state["v"]
+            self._rt.writable[:] = state["writable"]
+            self._mode, self._refusal, self._t0 = state["mode"], state["refusal"], state["t0"]
+        except Exception as exc:  # noqa: BLE001
+            self._log(f"setFMUstate: {type(exc).__name__}: {exc}", "error")
+
+    @staticmethod
+    def _fmu_state_to_bytes(state):
+        try:
+            return state_to_bytes(state)
+        except Exception:  # noqa: BLE001 (static: cannot log; an empty blob is refused on restore)
+            return b""
+
+    @staticmethod
+    def _fmu_state_from_bytes(blob):
+        try:
+            return state_from_bytes(blob)
+        except Exception as exc:  # noqa: BLE001
+            return {"invalid": f"{type(exc).__name__}: {exc}"}
