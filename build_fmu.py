@@ -1,6 +1,7 @@
-"""Build GGNavigator.fmu and GGTruth.fmu: ``python build_fmu.py [--out DIR]``.
+"""Build GGNavigator.fmu and GGTruth.fmu: ``python build_fmu.py [--out DIR] [--no-systems]``.
 
-DIR defaults to build/fmu (git-ignored). The work is done by ggins.fmubuild.
+DIR defaults to build/fmu (git-ignored); the OSP, SSP and container descriptions of
+the default system are written beside the FMUs. The same as ``ggins build``.
 """
 import sys
 from pathlib import Path
@@ -8,6 +9,6 @@ from pathlib import Path
 if __name__ == "__main__":
     # Run from a source checkout without installing: make ggins importable.
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from ggins.fmubuild import main
+    from ggins.cli import main
 
-    sys.exit(main())
+    sys.exit(main(["build", *sys.argv[1:]]))

@@ -26,6 +26,7 @@ import argparse
 import json
 import os
 import platform
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -107,8 +108,10 @@ def ggins_run(duration: float, out_root) -> dict:
     if "results.csv" not in files or not report.is_file():
         raise RuntimeError(f"ggins run failed (exit {rc}): {err.strip()[-500:]}")
     peak = json.loads(report.read_text())["peak_rss_mib"]
+    from ggins import scenario
+    steps = scenario.load().with_run(duration=duration).n_steps     # the default scenario's
     return {"command": "ggins " + " ".join(args), "duration_s": duration,
-            "steps": int(round(duration / 0.01)), "wall_s": wall, "peak_rss_mib": peak,
+            "steps": steps, "wall_s": wall, "peak_rss_mib": peak,
             "files": files, "exit_status": rc,
             "expect_failures": [ln for ln in err.splitlines() if ln.startswith("FAIL")]}
 
@@ -133,31 +136,24 @@ def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None
         floor = build_floor_fmus(tmp / "floor")
 
         base, h = sz["base"], 0.01
-        nav = {"base": inprocess.navigator_cost(sc, base, h, rep)}
-        nav["by_duration"] = [inprocess.navigator_cost(sc, d, h, 1) for d in sz["durations"]]
-        nav["by_rate"] = [inprocess.navigator_cost(sc, sz["rate_duration"], 1 / r, 1)
-                          for r in sz["rates"]]
-        doc["navigator"] = nav
 
-        tr = {"base": inprocess.truth_cost(sc, base, h, rep)}
-        tr["by_duration"] = [inprocess.truth_cost(sc, d, h, 1) for d in sz["durations"]]
-        tr["by_rate"] = [inprocess.truth_cost(sc, sz["rate_duration"], 1 / r, 1)
-                         for r in sz["rates"]]
-        doc["truth"] = tr
+        def sweep(cost) -> dict:
+            """cost(duration, step, repeat) at the base size, then across the duration
+            and the step-rate sweeps (once each)."""
+            return {"base": cost(base, h, rep),
+                    "by_duration": [cost(d, h, 1) for d in sz["durations"]],
+                    "by_rate": [cost(sz["rate_duration"], 1 / r, 1) for r in sz["rates"]]}
 
-        sysd = {"base": system.side_by_side(fmu_dir, floor, base, h, rep, tmp)}
-        sysd["by_duration"] = [system.side_by_side(fmu_dir, floor, d, h, 1, tmp)
-                               for d in sz["durations"]]
-        sysd["by_rate"] = [system.side_by_side(fmu_dir, floor, sz["rate_duration"], 1 / r, 1, tmp)
-                           for r in sz["rates"]]
-        doc["system"] = sysd
+        doc["navigator"] = sweep(lambda d, step, n: inprocess.navigator_cost(sc, d, step, n))
+        doc["truth"] = sweep(lambda d, step, n: inprocess.truth_cost(sc, d, step, n))
+        doc["system"] = sweep(lambda d, step, n: system.side_by_side(fmu_dir, floor, d, step,
+                                                                     n, tmp))
 
         if with_memory:
             doc["memory"] = memory(fmu_dir, sz["memory"], tmp)
         if with_ggins_run:
             doc["ggins_run"] = ggins_run(sz["ggins_run"], tmp)
     finally:
-        import shutil
         shutil.rmtree(tmp, ignore_errors=True)
     doc["machine"]["load_average_end"] = [round(x, 2) for x in os.getloadavg()]
     return doc
@@ -185,22 +181,18 @@ def table(doc: dict) -> str:
           f"{'  = [us/step]':<52}{b['system']['us_per_step']:>14.1f}",
           f"{'FMI floor, trivial FMUs, same run [steps/s]':<52}{b['floor']['steps_per_s']:>14.0f}",
           f"{'  = [us/step]':<52}{b['floor']['us_per_step']:>14.1f}",
-          f"{'ratio system/floor (target >= 0.5)':<52}{b['ratio_system_over_floor']:>14.3f}", ""]
-    L.append("growth with duration at 100 Hz [us per step]")
-    L.append(f"{'duration [s]':>14}{'navigator':>12}{'truth':>12}{'system':>12}{'floor':>12}"
-             f"{'ratio':>8}")
-    for a, c, d in zip(n["by_duration"], t["by_duration"], s["by_duration"]):
-        L.append(f"{a['duration_s']:>14.0f}{a['us_per_sample']:>12.2f}"
-                 f"{c['us_per_sample_streamed']:>12.2f}{d['system']['us_per_step']:>12.1f}"
-                 f"{d['floor']['us_per_step']:>12.1f}{d['ratio_system_over_floor']:>8.3f}")
-    L.append("")
-    L.append("growth with step rate [us per step]")
-    L.append(f"{'rate [Hz]':>14}{'navigator':>12}{'truth':>12}{'system':>12}{'floor':>12}"
-             f"{'ratio':>8}")
-    for a, c, d in zip(n["by_rate"], t["by_rate"], s["by_rate"]):
-        L.append(f"{1 / a['step_s']:>14.0f}{a['us_per_sample']:>12.2f}"
-                 f"{c['us_per_sample_streamed']:>12.2f}{d['system']['us_per_step']:>12.1f}"
-                 f"{d['floor']['us_per_step']:>12.1f}{d['ratio_system_over_floor']:>8.3f}")
+          f"{'ratio system/floor (target >= 0.5)':<52}{b['ratio_system_over_floor']:>14.3f}"]
+    for title, first, key, value in (
+            ("growth with duration at 100 Hz [us per step]", "duration [s]", "by_duration",
+             lambda a: a["duration_s"]),
+            ("growth with step rate [us per step]", "rate [Hz]", "by_rate",
+             lambda a: 1 / a["step_s"])):
+        L += ["", title, f"{first:>14}{'navigator':>12}{'truth':>12}{'system':>12}"
+                         f"{'floor':>12}{'ratio':>8}"]
+        for a, c, d in zip(n[key], t[key], s[key]):
+            L.append(f"{value(a):>14.0f}{a['us_per_sample']:>12.2f}"
+                     f"{c['us_per_sample_streamed']:>12.2f}{d['system']['us_per_step']:>12.1f}"
+                     f"{d['floor']['us_per_step']:>12.1f}{d['ratio_system_over_floor']:>8.3f}")
     if "memory" in doc:
         L += ["", "memory of master runs at 100 Hz (child processes)",
               f"{'duration [s]':>14}{'peak RSS [MiB]':>16}{'RSS first/last sample':>24}"

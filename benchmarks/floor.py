@@ -3,8 +3,8 @@
 The cost of a co-simulation step through FMI (fmpy → ctypes → pythonfmu's C
 wrapper → Python callbacks) does not depend on what the slaves compute.  This
 module builds two slaves that compute (almost) nothing but expose exactly the
-interface of GGTruth and GGNavigator (the 18 readings ``a1_x … a6_z``, the 22
-state channels ``r_x … h``, the navigator's 20 initial-state parameters), and
+interface of GGTruth and GGNavigator (the 18 readings ``a1_x … a6_z``, the 19
+state channels ``r_x … h``, the navigator's 18 parameters), and
 drives them with the leanest fmpy loop that still does what the project master
 does per step: one ``getReal`` per FMU, one ``setReal`` of the 18 links, one
 ``doStep`` per FMU, and a recorded row of the same width, written to disk in
@@ -23,13 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES
+from ggins.cosim import NAV_INIT_NAMES
+from ggins.results import COLUMNS
 
 #: Navigator parameters, as in the GGNavigator interface (issue 3).
-PARAM_NAMES = (
-    ("L", "omega_e")
-    + tuple(f"{p}0_{a}" for p in "rvgw" for a in "xyz")
-    + tuple(f"q0_{a}" for a in "wxyz")
-)
+PARAM_NAMES = ("L", "omega_e") + NAV_INIT_NAMES
 
 _SLAVE = '''\
 """Trivial {role} slave for the FMI floor benchmark (computes nothing)."""
@@ -69,8 +67,8 @@ class {cls}(Fmi2Slave):
 def build_floor_fmus(out_dir) -> tuple[Path, Path]:
     """Build FloorTruth.fmu and FloorNavigator.fmu into ``out_dir``.
 
-    The two slaves mirror GGTruth (outputs: 18 readings then 22 state
-    channels) and GGNavigator (parameters, 18 inputs, 22 outputs) variable
+    The two slaves mirror GGTruth (outputs: 18 readings then 19 state
+    channels) and GGNavigator (parameters, 18 inputs, 19 outputs) variable
     for variable, so the same names link them and the same rows record.
     """
     from pythonfmu.builder import FmuBuilder
@@ -94,17 +92,11 @@ def build_floor_fmus(out_dir) -> tuple[Path, Path]:
     return paths[0], paths[1]
 
 
-def _n_columns() -> int:
-    """Width of the project master's recorded row (time, truth, navigation, errors)."""
-    from ggins.results import COLUMNS
-    return len(COLUMNS)
-
-
 def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
               n_record: int | None = None, batch: int = 1000) -> dict:
     """Drive the two FMUs Jacobi-style for ``n_steps`` with fmpy's low-level API.
 
-    Per step: truth.getReal(40) → nav.setReal(18 links) → nav.getReal(22) →
+    Per step: truth.getReal(37) → nav.setReal(18 links) → nav.getReal(19) →
     record a row of ``n_record`` float64 (default: the project master's row
     width — time, truth state, nav state, then nav − truth differences standing
     in for the error channels) → doStep both.  Every step's row goes to
@@ -136,7 +128,7 @@ def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
     vr_nav_out = [vrs[1][n] for n in OUTPUT_NAMES]
     n_in, n_state = len(INPUT_NAMES), len(OUTPUT_NAMES)
     if n_record is None:
-        n_record = _n_columns()
+        n_record = len(COLUMNS)
     n_err = max(0, n_record - 1 - 2 * n_state)
 
     buf = np.empty((batch, n_record))

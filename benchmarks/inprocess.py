@@ -1,7 +1,7 @@
 """In-process costs: the navigator step and the truth generation, per sample.
 
 Both are measured streaming, as the FMUs use them: the navigator gets one
-sample of 18 Python floats at a time (the reading at t_k) and its 22 outputs
+sample of 18 Python floats at a time (the reading at t_k) and its 19 outputs
 are read after every step; the truth is served sample by sample from
 ``TruthStream``, which computes it ahead in vectorised chunks.
 
@@ -24,7 +24,7 @@ def _nav_from_state(state0, L: float, omega_e: float):
 
 
 def _sample_chunked(truth, step: float, n: int, chunk: int = 5000):
-    """Readings (n, 18) and states (n, 22) at t = k·step, k < n, in chunks (bounded memory)."""
+    """Readings (n, 18) and states (n, 19) at t = k·step, k < n, in chunks (bounded memory)."""
     parts = [truth.sample(step * np.arange(k, min(k + chunk, n))) for k in range(0, n, chunk)]
     return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
 

@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     from ggins import cosim, scenario
 
     sc = scenario.load(a.scenario).with_run(duration=a.duration, step=a.step)
-    n = int(round(a.duration / a.step))
+    n = sc.n_steps
     every = max(1, n // 10)
     samples = []
     start_rss = rss_mib()

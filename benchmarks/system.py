@@ -30,7 +30,7 @@ def system_rate(fmu_dir, duration: float, step: float = 0.01, scenario_name=None
     from ggins import cosim, scenario
 
     sc = scenario.load(scenario_name).with_run(duration=duration, step=step)
-    n = int(round(duration / step))
+    n = sc.n_steps
     marks = {}
 
     def mark(k, t):

@@ -1,7 +1,8 @@
 """The ``ggins`` command.
 
-    ggins run [SCENARIO] [--duration S] [--step S] [--out DIR] [--no-plot] [--junit FILE]
-    ggins build [--out DIR]
+    ggins run [SCENARIO] [--duration S] [--step S] [--record-interval S] [--out DIR]
+              [--no-plot] [--junit FILE] [--fmu-dir DIR] [--in-process] [--no-progress]
+    ggins build [--out DIR] [--no-systems]
     ggins validate [--fmu-dir DIR]
     ggins scenarios
     ggins errors ...
@@ -15,6 +16,7 @@ Set ``GGINS_DEBUG=1`` to get the traceback of an unexpected internal error.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 import traceback
@@ -37,41 +39,26 @@ def _note(msg: str) -> None:
 
 def _fmu_dir(arg: str | None) -> Path:
     from ggins import fmubuild
-    return Path(arg) if arg else Path(fmubuild.DEFAULT_OUT)
+    return Path(arg) if arg else fmubuild.DEFAULT_OUT
 
 
-def stale_fmus(fmu_dir: Path) -> list[str]:
-    """Models whose FMU is missing, built from other ggins sources (build id), or
-    older than its slave script or any shipped scenario."""
+def _build_fmus(fmu_dir: Path, models=None) -> dict[str, Path]:
+    """Build the FMUs (all, or ``models``); a folder that cannot be written is a user error."""
     from ggins import fmubuild
-    stale = set(fmubuild.stale_fmus(fmu_dir))
     try:
-        newest_scenario = max((p.stat().st_mtime for p in fmubuild.scenario_dir().glob("*.toml")),
-                              default=0.0)
-    except OSError:
-        newest_scenario = 0.0
-    for model in fmubuild.SLAVES:
-        fmu = fmu_dir / f"{model}.fmu"
-        try:
-            built = fmu.stat().st_mtime
-            if max(fmubuild.slave_script(model).stat().st_mtime, newest_scenario) > built:
-                stale.add(model)
-        except OSError:
-            stale.add(model)
-    return [m for m in fmubuild.SLAVES if m in stale]
+        return fmubuild.build_fmus(fmu_dir, models)
+    except OSError as exc:
+        raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
 
 
 def _ensure_fmus(fmu_dir: Path) -> None:
     """Build the FMUs that are missing or stale."""
     from ggins import fmubuild
-    stale = stale_fmus(fmu_dir)
+    stale = fmubuild.stale_fmus(fmu_dir)
     if stale:
         _note(f"building {', '.join(f'{m}.fmu' for m in stale)} into {fmu_dir} "
               f"(missing or built from other sources)")
-        try:
-            fmubuild.build_fmus(fmu_dir, stale)
-        except OSError as exc:
-            raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
+        _build_fmus(fmu_dir, stale)
 
 
 # --------------------------------------------------------------------------- #
@@ -88,8 +75,9 @@ def cmd_run(args) -> int:
                          record_interval=args.record_interval)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
-    if int(round(sc.duration / sc.step)) < 1:
-        raise UsageError(f"--duration {sc.duration} s is shorter than one step ({sc.step} s)")
+    if sc.n_steps < 1:
+        raise UsageError(f"the duration ({sc.duration:g} s) is shorter than one step "
+                         f"({sc.step:g} s)")
     out = Path(args.out) if args.out else Path("runs") / sc.name
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -106,15 +94,16 @@ def cmd_run(args) -> int:
     if mode == "fmu":
         fmu_dir = _fmu_dir(args.fmu_dir)
         _ensure_fmus(fmu_dir)
-    n = int(round(sc.duration / sc.step))
-    _note(f"running {sc.name} ({mode}): {sc.duration:g} s at h = {sc.step:g} s, {n} steps")
+    _note(f"running {sc.name} ({mode}): {sc.duration:g} s at h = {sc.step:g} s, "
+          f"{sc.n_steps} steps")
     try:
         res = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir,
                         progress=False if args.no_progress else None)
     except cosim.CosimError as exc:
-        _err(f"the run failed: {exc}")
+        message = f"the run failed: {exc}"
+        _err(message)
         if args.junit:
-            report.write_junit_error(args.junit, sc, f"the run failed: {exc}")
+            report.write_junit_error(args.junit, sc, message)
         partial = out / "results.csv.partial"
         if partial.exists():
             _note(f"partial results (marked as such): {partial}")
@@ -128,9 +117,9 @@ def cmd_run(args) -> int:
     print(table)
     (out / "summary.txt").write_text(header + "\n" + table + "\n", encoding="utf-8")
 
+    bounds = sc.expect.bounds()
     if not args.no_plot:
-        png = report.plot_errors(res.results_path, out / "errors.png", sc.name,
-                                 bounds=sc.expect.bounds())
+        png = report.plot_errors(res.results_path, out / "errors.png", sc.name, bounds=bounds)
     if args.junit:
         report.write_junit(args.junit, res)
 
@@ -142,7 +131,7 @@ def cmd_run(args) -> int:
         print(f"plot:    {png}")
     if args.junit:
         print(f"junit:   {args.junit}")
-    if sc.expect.bounds() and not res.bounds_checked():
+    if bounds and not res.bounds_checked():
         _note(f"the [expect] bounds apply from t = {sc.expect.after:g} s, after the end of "
               f"this run: not checked")
         return EXIT_OK
@@ -151,26 +140,23 @@ def cmd_run(args) -> int:
         for v in violations:
             print(f"FAIL [expect] {v}", file=sys.stderr)
         return EXIT_FAIL
-    if sc.expect.bounds():
-        print(f"all {len(sc.expect.bounds())} [expect] bounds met")
+    if bounds:
+        print(f"all {len(bounds)} [expect] bounds met")
     return EXIT_OK
 
 
 def cmd_build(args) -> int:
-    from ggins import fmubuild
     out = _fmu_dir(args.out)
-    try:
-        paths = fmubuild.build_fmus(out)
-    except OSError as exc:
-        raise UsageError(f"cannot build the FMUs into {out}: {exc}") from None
-    for p in paths.values():
+    for p in _build_fmus(out).values():
         print(f"built {p}")
-    try:
-        from ggins.systems import write_systems
-    except ImportError:
-        return EXIT_OK
     if not args.no_systems:
-        for p in write_systems(out).values():
+        from ggins.systems import write_systems
+        try:
+            written = write_systems(out)
+        except OSError as exc:
+            raise UsageError(f"cannot write the system descriptions into {out}: {exc}") \
+                from None
+        for p in written.values():
             print(f"wrote {p}")
     return EXIT_OK
 
@@ -218,13 +204,19 @@ def cmd_errors(argv: list[str]) -> int:
 # Parser and entry point.
 # --------------------------------------------------------------------------- #
 
-def _positive(text: str) -> float:
+def positive_number(text: str) -> float:
+    """argparse ``type``: a finite number > 0, else an error saying what was expected.
+
+    Shared by the ``ggins`` and ``ggins errors`` parsers.
+    """
     try:
         x = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
-    if not (x > 0 and x < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return x
 
 
@@ -244,9 +236,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
                    help="shipped scenario name (see 'ggins scenarios') or a .toml file; "
                         "default: flight")
-    r.add_argument("--duration", type=_positive, metavar="S", help="override the duration [s]")
-    r.add_argument("--step", type=_positive, metavar="S", help="override the step h [s]")
-    r.add_argument("--record-interval", type=_positive, metavar="S",
+    r.add_argument("--duration", type=positive_number, metavar="S",
+                   help="override the duration [s]")
+    r.add_argument("--step", type=positive_number, metavar="S",
+                   help="override the step h [s]")
+    r.add_argument("--record-interval", type=positive_number, metavar="S",
                    help="override the interval between recorded rows [s]")
     r.add_argument("--out", metavar="DIR", help="output folder (default: runs/<scenario>)")
     r.add_argument("--no-plot", action="store_true", help="do not write errors.png")

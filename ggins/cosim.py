@@ -31,7 +31,6 @@ import contextlib
 import ctypes
 import dataclasses
 import math
-import os
 import shutil
 import signal
 import sys
@@ -46,6 +45,7 @@ import numpy as np
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__
 from ggins.results import EXPECT_CHANNEL, ResultsWriter, Summary
+from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
 
 #: The navigator's initial-state parameter names, in OUTPUT_NAMES order (r, v, g, w, q).
@@ -82,7 +82,6 @@ class RunResult:
     mode: str
     results_path: Path            # the complete file, or the .partial one
     summary: Summary
-    steps_planned: int
     wall_time: float              # [s]
 
     @property
@@ -122,25 +121,15 @@ def initial_nav_parameters(state, errors: InitialErrors) -> dict[str, float]:
     attitude is rotated by the small body-axes rotation vector φ = ``attitude``:
     q0 = q_true ⊗ [cos(|φ|/2), sin(|φ|/2) φ/|φ|].
     """
-    s = [float(x) for x in state]
-    out = {}
-    for i, d in enumerate((errors.dr_e, errors.dv_e, errors.dg_e, errors.dw_b)):
-        for j in range(3):
-            out[NAV_INIT_NAMES[3 * i + j]] = s[3 * i + j] + float(d[j])
-    qw, qx, qy, qz = s[12:16]
-    px, py, pz = (float(x) for x in errors.attitude)
-    ang = math.sqrt(px * px + py * py + pz * pz)
+    s = np.asarray(state, float)
+    rvgw = s[:12] + np.concatenate([errors.dr_e, errors.dv_e, errors.dg_e, errors.dw_b])
+    q = s[12:16]
+    phi = np.asarray(errors.attitude, float)
+    ang = float(np.linalg.norm(phi))
     if ang > 0:
-        c, k = math.cos(ang / 2), math.sin(ang / 2) / ang
-        dw, dx, dy, dz = c, k * px, k * py, k * pz
-        qw, qx, qy, qz = (qw * dw - qx * dx - qy * dy - qz * dz,
-                          qw * dx + qx * dw + qy * dz - qz * dy,
-                          qw * dy - qx * dz + qy * dw + qz * dx,
-                          qw * dz + qx * dy - qy * dx + qz * dw)
-    n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-    for name, v in zip(NAV_INIT_NAMES[12:], (qw, qx, qy, qz)):
-        out[name] = v / n
-    return out
+        q = quat_multiply(q, np.concatenate([[math.cos(ang / 2)], math.sin(ang / 2) / ang * phi]))
+    values = np.concatenate([rvgw, q / np.linalg.norm(q)])
+    return dict(zip(NAV_INIT_NAMES, map(float, values)))
 
 
 # --------------------------------------------------------------------------- #
@@ -205,19 +194,18 @@ class _Slave:
         self.path = Path(fmu_path)
         self.log: deque[str] = deque(maxlen=50)
         self._fmu = None
+        self._instantiated = False
         self._unzip = None
         try:
             md = read_model_description(str(self.path))
         except Exception as exc:
             raise CosimError(f"{self.path}: not a readable FMU: {exc}") from None
-        self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
         for name in (*outputs, *inputs):
             if name not in self.vars:
                 raise CosimError(f"{self.path.name}: no variable named {name!r}")
         self._unzip = tempfile.mkdtemp(prefix=f"ggins-{instance_name}-")
         extract(str(self.path), self._unzip)
-        self._instantiated = False
         try:
             self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip,
                                   modelIdentifier=md.coSimulation.modelIdentifier,
@@ -309,8 +297,9 @@ class _Slave:
             raise self._fail("fmi2GetReal", exc) from None
         return self.out
 
-    def set_inputs(self, _values=None) -> None:
-        """setReal of the inputs from the connected buffer (one FMI call)."""
+    def set_inputs(self, _readings=None) -> None:
+        """setReal of the inputs from the connected buffer (one FMI call); the
+        argument, which the in-process navigator takes, is not needed."""
         try:
             self._fmu.fmi2SetReal(self._fmu.component, self._in_vr, self._in_n, self._in_ptr)
         except Exception as exc:
@@ -324,7 +313,7 @@ class _Slave:
 
     def close(self) -> None:
         """terminate, freeInstance (unloads the library), remove the unzipped copy."""
-        if self._fmu is not None and getattr(self, "_instantiated", False):
+        if self._instantiated:
             with contextlib.suppress(Exception):
                 self._fmu.terminate()
             with contextlib.suppress(Exception):
@@ -347,11 +336,14 @@ class _FMUTruth:
         except BaseException:
             self.close()
             raise
-        self._n = len(INPUT_NAMES)
+        # Views on the output buffer, which every getReal refills in place.
+        n = len(INPUT_NAMES)
+        self._views = (self.slave.out[:n], self.slave.out[n:])
 
     def read(self):
-        out = self.slave.read()
-        return out[:self._n], out[self._n:]
+        """(readings (18,), state (19,)) at the current step, as views (one getReal)."""
+        self.slave.read()
+        return self._views
 
     def step(self, t: float, h: float) -> None:
         self.slave.step(t, h)
@@ -361,30 +353,18 @@ class _FMUTruth:
         shutil.rmtree(self._tmp, ignore_errors=True)
 
 
-class _FMUNav:
-    def __init__(self, fmu_path: Path, scenario: Scenario, init: dict[str, float],
-                 truth: _FMUTruth):
-        self.slave = _Slave(fmu_path, "nav", OUTPUT_NAMES, INPUT_NAMES)
-        params = dict(init, L=scenario.gradiometer.L, omega_e=scenario.omega_e)
-        try:
-            self.slave.initialise(params)
-        except BaseException:
-            self.slave.close()
-            raise
-        # The navigator's inputs are the first 18 truth outputs: read them in place.
-        self.slave.connect_inputs(truth.slave.out_buf, 0)
-
-    def read(self):
-        return self.slave.read()
-
-    def set_inputs(self, readings=None) -> None:
-        self.slave.set_inputs()
-
-    def step(self, t: float, h: float) -> None:
-        self.slave.step(t, h)
-
-    def close(self) -> None:
-        self.slave.close()
+def _fmu_nav(fmu_path: Path, scenario: Scenario, init: dict[str, float],
+             truth: _FMUTruth) -> _Slave:
+    """The navigator FMU, initialised, its inputs read in place from the truth's
+    first 18 outputs (so ``set_inputs`` ignores the readings it is handed)."""
+    nav = _Slave(fmu_path, "nav", OUTPUT_NAMES, INPUT_NAMES)
+    try:
+        nav.initialise(dict(init, L=scenario.gradiometer.L, omega_e=scenario.omega_e))
+    except BaseException:
+        nav.close()
+        raise
+    nav.connect_inputs(truth.slave.out_buf, 0)
+    return nav
 
 
 def truth_parameters(variables: dict, scenario_file: str | Path, h: float,
@@ -478,7 +458,7 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
     if mode not in ("fmu", "in-process"):
         raise ValueError(f"mode must be 'fmu' or 'in-process', got {mode!r}")
     h = float(scenario.step)
-    n_steps = int(round(scenario.duration / h))
+    n_steps = scenario.n_steps
     if n_steps < 1:
         raise CosimError(f"duration {scenario.duration} s is shorter than one step ({h} s)")
     out = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="ggins-run-"))
@@ -492,13 +472,13 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
                 raise ValueError("mode='fmu' needs fmu_dir (the folder holding the FMUs)")
             fmu_dir = Path(fmu_dir)
             truth = _FMUTruth(fmu_dir / "GGTruth.fmu", scenario, h)
-            _, x0 = truth.read()
-            init = initial_nav_parameters(x0, scenario.initial_errors)
-            nav = _FMUNav(fmu_dir / "GGNavigator.fmu", scenario, init, truth)
         else:
             truth = _InProcessTruth(scenario, h, truth_chunk)
-            _, x0 = truth.read()
-            init = initial_nav_parameters(x0, scenario.initial_errors)
+        _, x0 = truth.read()
+        init = initial_nav_parameters(x0, scenario.initial_errors)
+        if mode == "fmu":
+            nav = _fmu_nav(fmu_dir / "GGNavigator.fmu", scenario, init, truth)
+        else:
             try:
                 nav = _InProcessNav(scenario, init)
             except ValueError as exc:
@@ -531,17 +511,14 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
         if stop.stop:
             where = f"after {taken} of {n_steps} steps" if taken >= 0 else "during a step"
             summary = writer.abort("interrupted", f"stopped by the user (Ctrl-C) {where}")
-            return RunResult(scenario, mode, writer.partial_path, summary, n_steps,
+            return RunResult(scenario, mode, writer.partial_path, summary,
                              time.time() - started)
         summary = writer.finish()
-        return RunResult(scenario, mode, writer.path, summary, n_steps, time.time() - started)
-    except CosimError as exc:
-        if writer is not None and not writer.closed:
-            writer.abort("failed", str(exc))
-        raise
+        return RunResult(scenario, mode, writer.path, summary, time.time() - started)
     except BaseException as exc:
         if writer is not None and not writer.closed:
-            writer.abort("failed", f"{type(exc).__name__}: {exc}")
+            writer.abort("failed", str(exc) if isinstance(exc, CosimError)
+                         else f"{type(exc).__name__}: {exc}")
         raise
     finally:
         for part in (nav, truth):

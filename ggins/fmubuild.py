@@ -21,7 +21,6 @@ Building (``build_fmus``; used by ``build_fmu.py``, ``ggins build`` and the test
 """
 from __future__ import annotations
 
-import argparse
 import hashlib
 import importlib.resources
 import json
@@ -31,12 +30,12 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .scenario import DEFAULT_SCENARIO, shipped_dir
+
 #: modelIdentifier -> slave script file name (in the ggins.fmu_src package).
 SLAVES = {"GGNavigator": "ggnavigator_slave.py", "GGTruth": "ggtruth_slave.py"}
 #: Default output folder of build_fmu.py / ggins build (git-ignored).
 DEFAULT_OUT = Path("build") / "fmu"
-#: Scenario whose truth initial state gives the navigator's parameter defaults.
-DEFAULT_SCENARIO = "flight"
 #: Default experiment written into both model descriptions.
 DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 60.0, "step_size": 0.01}
 
@@ -80,11 +79,6 @@ def _resource_dir(package: str, fallback: str) -> Path:
         return p
     raise FileNotFoundError(f"cannot find the {package} data (looked for the installed "
                             f"package and for {p})")
-
-
-def scenario_dir() -> Path:
-    """Folder holding the shipped ``*.toml`` scenarios."""
-    return _resource_dir("ggins.scenarios", "scenarios")
 
 
 def slave_script(model: str) -> Path:
@@ -145,10 +139,9 @@ def navigator_defaults(scenario: str = DEFAULT_SCENARIO) -> dict[str, float]:
     import numpy as np
 
     from ggins import OUTPUT_NAMES
-    from ggins.scenario import loads
+    from ggins.scenario import load
 
-    path = scenario_dir() / f"{scenario}.toml"
-    sc = loads(path.read_text(encoding="utf-8"), source=path.name, name=scenario)
+    sc = load(scenario)
     _, state = sc.truth(sc.step).sample(np.array([0.0]))
     s = dict(zip(OUTPUT_NAMES, (float(x) for x in state[0])))
     out = {"L": float(sc.gradiometer.L), "omega_e": float(sc.omega_e)}
@@ -173,7 +166,7 @@ def _stage_ggins(dest: Path) -> None:
     sdir = target / "scenarios"
     sdir.mkdir(parents=True, exist_ok=True)
     (sdir / "__init__.py").write_text('"""Shipped scenario files (bundled copy)."""\n')
-    for p in sorted(scenario_dir().glob("*.toml")):
+    for p in sorted(shipped_dir().glob("*.toml")):
         shutil.copy2(p, sdir / p.name)
 
 
@@ -232,9 +225,24 @@ def fmu_build_id(fmu: str | Path) -> str | None:
 
 
 def stale_fmus(out_dir: str | Path = DEFAULT_OUT) -> list[str]:
-    """Models whose FMU in out_dir is missing or built from other ggins sources."""
+    """Models whose FMU in out_dir is missing, built from other ggins sources (build
+    id), or older than its slave script or a shipped scenario (neither is hashed)."""
     current = source_build_id()
-    return [m for m in SLAVES if fmu_build_id(Path(out_dir) / f"{m}.fmu") != current]
+    try:
+        newest_scenario = max((p.stat().st_mtime for p in shipped_dir().glob("*.toml")),
+                              default=0.0)
+    except OSError:
+        newest_scenario = 0.0
+    stale = []
+    for model in SLAVES:
+        fmu = Path(out_dir) / f"{model}.fmu"
+        try:
+            older = fmu.stat().st_mtime < max(slave_script(model).stat().st_mtime, newest_scenario)
+        except OSError:
+            older = True
+        if older or fmu_build_id(fmu) != current:
+            stale.append(model)
+    return stale
 
 
 def ensure_fmus(out_dir: str | Path = DEFAULT_OUT) -> dict[str, Path]:
@@ -243,31 +251,3 @@ def ensure_fmus(out_dir: str | Path = DEFAULT_OUT) -> dict[str, Path]:
     if stale:
         build_fmus(out_dir, stale)
     return {m: Path(out_dir) / f"{m}.fmu" for m in SLAVES}
-
-
-def main(argv=None) -> int:
-    """``python build_fmu.py [--out DIR] [--no-systems]``."""
-    ap = argparse.ArgumentParser(prog="build_fmu.py", description=(
-        "Build GGNavigator.fmu and GGTruth.fmu (and the default system's OSP, SSP "
-        "and container descriptions) into DIR."))
-    ap.add_argument("--out", default=str(DEFAULT_OUT), metavar="DIR",
-                    help=f"output folder (default: {DEFAULT_OUT})")
-    ap.add_argument("--no-systems", action="store_true",
-                    help="build the two FMUs only (no OSP/SSP/container files)")
-    args = ap.parse_args(argv)
-    try:
-        paths = build_fmus(args.out)
-        for p in paths.values():
-            print(f"built {p}")
-        if not args.no_systems:
-            try:
-                from ggins.systems import write_systems
-            except ImportError:
-                write_systems = None
-            if write_systems is not None:
-                for p in write_systems(args.out).values():
-                    print(f"wrote {p}")
-    except (OSError, ValueError, RuntimeError) as exc:
-        print(f"build_fmu: error: {exc}", file=sys.stderr)
-        return 1
-    return 0

@@ -14,13 +14,14 @@ uncertainty" when S lies inside the central ``confidence`` interval of χ²(N).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from .errors.analysis import SimSettings, body_parallel, equatorial_truth, run_navigation
+from .errors.analysis import SimSettings, equatorial_truth, run_navigation
 from .errors.eq16 import CHANNELS, EquatorialCase
-from .errors.linear import LinearModel
+from .errors.linear import LinearModel, body_parallel
 
 #: Root two-sided PSD of the reading noise [m/s²/√Hz] at the seed's resolution: at a
 #: 1 s sample interval each reading has σ = 1e-12 m/s², the seed's 1e-12…1e-14 m/s².
@@ -28,10 +29,10 @@ SEED_NOISE_PSD = 1e-12
 
 
 def _task(case: EquatorialCase, settings: SimSettings, noise_psd: float, seed: int,
-          base: np.ndarray, every: int) -> np.ndarray:
+          base: np.ndarray, decimate: int) -> np.ndarray:
     """One noisy run's error (m, 9) on the decimated grid (runs on a dask worker)."""
     nav = run_navigation(case, settings, noise_psd=noise_psd, seed=seed)
-    return (body_parallel(nav) - base)[::every]
+    return (body_parallel(nav) - base)[::decimate]
 
 
 @dataclass
@@ -84,9 +85,10 @@ class MonteCarloResult:
                  f"spread/σ must lie in [{rlo:.3f}, {rhi:.3f}] ({100 * self.confidence:g} % of χ²({n}))",
                  f"{'ch':>3} {'σ linear':>11} {'spread':>11} {'ratio':>7}  ok"]
         ok = self.within([len(self.t) - 1])[0]
+        sigma, spread, ratio = self.sigma[-1], self.spread[-1], self.ratio()[-1]
         for j, ch in enumerate(CHANNELS):
-            lines.append(f"{ch:>3} {self.sigma[-1, j]:11.4e} {self.spread[-1, j]:11.4e} "
-                         f"{self.ratio()[-1, j]:7.3f}  {'yes' if ok[j] else 'NO'}")
+            lines.append(f"{ch:>3} {sigma[j]:11.4e} {spread[j]:11.4e} "
+                         f"{ratio[j]:7.3f}  {'yes' if ok[j] else 'NO'}")
         return "\n".join(lines)
 
 
@@ -112,10 +114,8 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
     settings = SimSettings(duration=duration, step=step, record=record, backend=backend,
                            fmu_dir=fmu_dir)
     if backend == "fmu":
-        from . import fmubuild
-        settings.fmu_dir = fmu_dir or fmubuild.DEFAULT_OUT
-        fmubuild.ensure_fmus(settings.fmu_dir)   # once, here: workers building would race
-        settings.build_fmus = False
+        # Built once, here: workers building at the same time would race.
+        settings = dataclasses.replace(settings, fmu_dir=settings.fmus(), build_fmus=False)
     base = body_parallel(run_navigation(case, settings))
     lm = LinearModel(equatorial_truth(case, settings.record), settings.duration, settings.record)
     sigma = lm.channel_std(noise_psd)[::decimate]
@@ -133,7 +133,7 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
     try:
         base_f = client.scatter(base, broadcast=True)
         futures = [client.submit(_task, case, settings, noise_psd, int(s), base_f, decimate,
-                                 pure=False, key=f"ggins-mc-{s}-{np.random.randint(1 << 30)}")
+                                 pure=False)
                    for s in seeds]
         index = {f.key: i for i, f in enumerate(futures)}
         errors = [None] * n_runs
@@ -151,6 +151,4 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
         client.close()
         if cluster is not None:
             cluster.close()
-    errors = np.array(errors)
-    m = min(errors.shape[1], len(t))
-    return MonteCarloResult(t[:m], errors[:, :m], sigma[:m], seeds, noise_psd)
+    return MonteCarloResult(t, np.array(errors), sigma, seeds, noise_psd)

@@ -34,8 +34,8 @@ import numpy as np
 from . import INPUT_NAMES
 from .earth import ecef_to_geodetic_scalar
 
-ORDER = 6          # Adams order: samples in the derivative history
-_STATE_SIZE = 16  # w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3)
+ORDER = 6  # Adams order: samples in the derivative history
+# The state is 16 floats: w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3).
 
 
 def _adams_weights(nodes):
@@ -57,8 +57,7 @@ _AM = _adams_weights(range(1, 1 - ORDER, -1))     # Adams–Moulton: nodes 1, 0,
 
 
 def _finite(values):
-    """True when every value is finite (a sum of finite floats can overflow; the
-    explicit test keeps huge but finite inputs apart from inf and nan)."""
+    """True when every value is finite."""
     return all(map(math.isfinite, values))
 
 

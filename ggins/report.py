@@ -1,8 +1,9 @@
 """Reports of a run: the error table, the PNG plot of errors against time, JUnit XML.
 
-All of them read a :class:`ggins.cosim.RunResult` (or the results file it
-names); none keeps the whole run in memory beyond what the plot draws.
-Matplotlib is driven through the Agg backend (no screen needed).
+The table reads the run's :class:`ggins.results.Summary`, the JUnit report its
+:class:`ggins.cosim.RunResult`; the plot reads the results file (its recorded
+rows, drawn as block maxima when there are many). Matplotlib is driven through
+the Agg backend (no screen needed).
 """
 
 from __future__ import annotations
@@ -11,6 +12,8 @@ import os
 import time
 from pathlib import Path
 from xml.etree import ElementTree as ET
+
+import numpy as np
 
 from ggins.results import ERROR_NORMS, EXPECT_CHANNEL, Summary, read_results
 
@@ -22,14 +25,13 @@ _LABELS = {"err_r": ("position", "|δr|"), "err_v": ("velocity", "|δv|"),
            "err_w": ("rate", "|δω|")}
 
 
-def error_table(summary: Summary, axes: bool = True) -> str:
-    """Plain-text table of final and peak errors per channel (norms, then axes)."""
+def error_table(summary: Summary) -> str:
+    """Plain-text table of final and peak errors per channel (each norm, then its axes)."""
     window = summary.window_start > 0
     rows = [("channel", "unit", "final", "peak", "t_peak [s]")
             + ((f"peak t>={summary.window_start:g}s", "t_peak [s]") if window else ())]
     for ch, unit in ERROR_NORMS.items():
-        names = [ch] + ([f"{ch}_{a}" for a in "xyz"] if axes else [])
-        for name in names:
+        for name in (ch, *(f"{ch}_{a}" for a in "xyz")):
             s = summary.stats[name]
             label = f"{_LABELS[ch][0]} {_LABELS[ch][1]}" if name == ch else f"  {name[-1]}"
             rows.append((label, unit, f"{s.final:+.3e}" if name != ch else f"{s.final:.3e}",
@@ -52,11 +54,9 @@ def plot_errors(results_path: str | Path, png_path: str | Path, title: str = "",
     bounds : optional ``[expect]`` bounds {position: .., velocity: .., ...} drawn
     as dashed lines on their channels.
     """
-    os.environ.setdefault("MPLBACKEND", "Agg")
     import matplotlib
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
-    import numpy as np
 
     res = read_results(results_path)
     t = res["t"]
@@ -137,36 +137,35 @@ def write_junit(path: str | Path, result, suite: str | None = None) -> Path:
         else:
             ET.SubElement(case, "system-out").text = text
         cases.append(case)
-    failures = sum(1 for c in cases if c.find("failure") is not None)
-    errors = sum(1 for c in cases if c.find("error") is not None)
-    suites = ET.Element("testsuites", name="ggins", tests=str(len(cases)),
-                        failures=str(failures), errors=str(errors))
-    ts = ET.SubElement(suites, "testsuite", name=name, tests=str(len(cases)),
-                       failures=str(failures), errors=str(errors), skipped="0",
-                       time=f"{result.wall_time:.3f}",
-                       timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()))
-    props = ET.SubElement(ts, "properties")
-    for k, v in (("scenario", sc.source), ("mode", result.mode), ("step", repr(sc.step)),
-                 ("duration", repr(sc.duration)), ("results", str(result.results_path))):
-        ET.SubElement(props, "property", name=k, value=v)
-    ts.extend(cases)
-    ET.indent(suites)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    ET.ElementTree(suites).write(path, encoding="utf-8", xml_declaration=True)
-    return path
-
+    props = {"scenario": sc.source, "mode": result.mode, "step": repr(sc.step),
+             "duration": repr(sc.duration), "results": str(result.results_path)}
+    return _write_suite(path, name, cases, result.wall_time, props)
 
 
 def write_junit_error(path: str | Path, scenario, message: str) -> Path:
     """JUnit XML for a run that failed before it could be evaluated: one <error>."""
     name = f"ggins.{scenario.name}"
-    suites = ET.Element("testsuites", name="ggins", tests="1", failures="0", errors="1")
-    ts = ET.SubElement(suites, "testsuite", name=name, tests="1", failures="0", errors="1",
-                       skipped="0", time="0",
-                       timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()))
-    case = ET.SubElement(ts, "testcase", classname=name, name="run completes", time="0")
+    case = ET.Element("testcase", classname=name, name="run completes", time="0")
     ET.SubElement(case, "error", type="RunFailed", message=message).text = message
+    return _write_suite(path, name, [case], 0.0)
+
+
+def _write_suite(path: str | Path, name: str, cases: list, wall_time: float,
+                 properties: dict[str, str] | None = None) -> Path:
+    """One <testsuite> of ``cases`` in a <testsuites>, counts filled in, written to path."""
+    failures = str(sum(1 for c in cases if c.find("failure") is not None))
+    errors = str(sum(1 for c in cases if c.find("error") is not None))
+    suites = ET.Element("testsuites", name="ggins", tests=str(len(cases)),
+                        failures=failures, errors=errors)
+    ts = ET.SubElement(suites, "testsuite", name=name, tests=str(len(cases)),
+                       failures=failures, errors=errors, skipped="0",
+                       time=f"{wall_time:.3f}",
+                       timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()))
+    if properties:
+        props = ET.SubElement(ts, "properties")
+        for k, v in properties.items():
+            ET.SubElement(props, "property", name=k, value=v)
+    ts.extend(cases)
     ET.indent(suites)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

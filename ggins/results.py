@@ -16,7 +16,7 @@ File layout (numbers as Python's repr: shortest text, round-trip exact)::
     t,truth_r_x,...,nav_r_x,...,err_r,err_v,...
     0,...
     ...
-    # status: complete | partial (interrupted at t=... s, step k of N)
+    # status: complete | partial (<interrupted|failed>: <reason>)
     # stat <channel> final=<v> peak=<v> t_peak=<s> wpeak=<v> t_wpeak=<s>
                                    (peak over EVERY step; wpeak over t >= window_start)
 
@@ -42,6 +42,7 @@ from typing import Iterable
 import numpy as np
 
 from ggins import OUTPUT_NAMES
+from ggins.rotation import quat_multiply
 
 FORMAT = "ggins results v1"
 
@@ -73,6 +74,8 @@ def _unit(col: str) -> str:
 
 UNITS = tuple(_unit(c) for c in COLUMNS)
 
+_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
+
 
 def error_channels(truth: np.ndarray, nav: np.ndarray) -> np.ndarray:
     """Error channels (n, len(ERROR_CHANNELS)) from states (n, 19) in OUTPUT_NAMES order."""
@@ -80,15 +83,9 @@ def error_channels(truth: np.ndarray, nav: np.ndarray) -> np.ndarray:
     nav = np.asarray(nav, float)
     d = nav - truth
     dr, dv, dg, dw = d[:, 0:3], d[:, 3:6], d[:, 6:9], d[:, 9:12]
-    qt, qn = truth[:, 12:16], nav[:, 12:16]
     # q_err = q_true* ⊗ q_nav (body axes), then its rotation vector.
-    w1, v1 = qt[:, :1], -qt[:, 1:]
-    w2, v2 = qn[:, :1], qn[:, 1:]
-    qw = w1 * w2 - np.sum(v1 * v2, axis=1, keepdims=True)
-    cx = v1[:, 1] * v2[:, 2] - v1[:, 2] * v2[:, 1]           # v1 × v2, by components
-    cy = v1[:, 2] * v2[:, 0] - v1[:, 0] * v2[:, 2]
-    cz = v1[:, 0] * v2[:, 1] - v1[:, 1] * v2[:, 0]
-    qv = w1 * v2 + w2 * v1 + np.column_stack([cx, cy, cz])
+    q_err = quat_multiply(truth[:, 12:16] * _CONJUGATE, nav[:, 12:16])
+    qw, qv = q_err[:, :1], q_err[:, 1:]
     s = np.linalg.norm(qv, axis=1, keepdims=True)
     angle = 2.0 * np.arctan2(s, np.abs(qw))      # accurate for tiny angles
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -156,7 +153,6 @@ class ResultsWriter:
         self._last_written_k = -1
         self._last_row: np.ndarray | None = None
         self._last_k = -1
-        self.stats = {c: ChannelStat() for c in ERROR_CHANNELS}
         # -1 = no step seen yet (any |error| beats it, so t_peak is set even for 0).
         self._peak = np.full(len(ERROR_CHANNELS), -1.0)
         self._t_peak = np.full(len(ERROR_CHANNELS), np.nan)
@@ -166,8 +162,7 @@ class ResultsWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # A complete file from an earlier run must not pass for this run's result.
         for stale in (self.path, self.partial_path):
-            if stale.exists():
-                stale.unlink()
+            stale.unlink(missing_ok=True)
         self._f = open(self.partial_path, "w", encoding="utf-8", newline="\n")
         self._f.write(f"# {FORMAT}\n")
         for key, value in meta.items():
@@ -201,21 +196,20 @@ class ResultsWriter:
         n = self._n
         if n == 0:
             return
-        k, t = self._k[:n], self._t[:n]
-        err = error_channels(self._truth[:n], self._nav[:n])
+        k, t, truth, nav = self._k[:n], self._t[:n], self._truth[:n], self._nav[:n]
+        err = error_channels(truth, nav)
         a = np.abs(err)
         self._peak, self._t_peak = _update_peak(a, t, self._peak, self._t_peak)
         inside = t >= self.window_start
         if inside.any():
             self._wpeak, self._t_wpeak = _update_peak(a[inside], t[inside], self._wpeak,
                                                       self._t_wpeak)
-        rows = np.column_stack([t, self._truth[:n], self._nav[:n], err])
         sel = (k % self.record_every) == 0
-        if sel.any():
-            self._write_rows(rows[sel])
+        if sel.any():                       # only the recorded rows are assembled
+            self._write_rows(np.column_stack([t[sel], truth[sel], nav[sel], err[sel]]))
             self._last_written_k = int(k[sel][-1])
         self._f.flush()
-        self._last_row = rows[-1].copy()
+        self._last_row = np.concatenate([t[-1:], truth[-1], nav[-1], err[-1]])
         self._last_k = int(k[-1])
         self._n = 0
 
@@ -234,7 +228,9 @@ class ResultsWriter:
                                seen(self._wpeak[j]), float(self._t_wpeak[j]))
                 for j, c in enumerate(ERROR_CHANNELS)}
 
-    def _footer(self, status_line: str) -> dict[str, ChannelStat]:
+    def _close(self, status: str, status_line: str, reason: str = "") -> Summary:
+        """Write the last row and the footer, close the file; the run's Summary."""
+        self._finish_rows()
         stats = self._stats()
         self._f.write(f"# status: {status_line}\n")
         for c, s in stats.items():
@@ -245,25 +241,20 @@ class ResultsWriter:
         os.fsync(self._f.fileno())
         self._f.close()
         self.closed = True
-        return stats
+        t_end = float(self._last_row[0]) if self._last_row is not None else 0.0
+        return Summary(status, max(self._last_k, 0), t_end, stats, reason, self.window_start)
 
     def finish(self) -> Summary:
         """Complete the file: footer, then rename ``.partial`` → final name."""
-        self._finish_rows()
-        stats = self._footer("complete")
+        summary = self._close("complete", "complete")
         os.replace(self.partial_path, self.path)
-        t_end = float(self._last_row[0]) if self._last_row is not None else 0.0
-        return Summary("complete", max(self._last_k, 0), t_end, stats,
-                       window_start=self.window_start)
+        return summary
 
     def abort(self, status: str, reason: str) -> Summary:
         """Leave a readable file marked partial (keeps the ``.partial`` name)."""
         if self.closed:
             raise RuntimeError("results file already closed")
-        self._finish_rows()
-        t_end = float(self._last_row[0]) if self._last_row is not None else 0.0
-        stats = self._footer(f"partial ({status}: {_one_line(reason)})")
-        return Summary(status, max(self._last_k, 0), t_end, stats, reason, self.window_start)
+        return self._close(status, f"partial ({status}: {_one_line(reason)})", reason)
 
 
 def _update_peak(a, t, peak, t_peak):

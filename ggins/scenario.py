@@ -148,9 +148,14 @@ class Scenario:
         return float(self.field.omega_e)
 
     @property
+    def n_steps(self) -> int:
+        """Number of steps of the run: duration / step, rounded (0 if shorter than a step)."""
+        return int(round(self.duration / self.step))
+
+    @property
     def record_every(self) -> int:
         """Rows are written every this many steps (>= 1)."""
-        return record_every(self.record_interval, self.step)
+        return max(1, int(round(self.record_interval / self.step)))
 
     def truth(self, dt: float | None = None):
         """The core ``Truth`` sampler for this scenario at sample interval dt [s]."""
@@ -169,11 +174,6 @@ class Scenario:
                                     f"number of seconds, got {value!r}")
         return dataclasses.replace(self, **{k: float(v) for k, v in changes.items()
                                             if v is not None})
-
-
-def record_every(record_interval: float, step: float) -> int:
-    """Whole number of steps between recorded rows (at least one)."""
-    return max(1, int(round(record_interval / step)))
 
 
 # --------------------------------------------------------------------------- #
@@ -255,17 +255,10 @@ def _convert(value: Any, tp: Any, path: str, ctx: _Ctx) -> Any:
         if not math.isfinite(value):
             raise ctx.error(path, f"expected a finite number, got {value!r}")
         return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ctx.error(path, f"expected an integer, got {_toml_type(value)} ({value!r})")
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ctx.error(path, f"expected true or false, got {_toml_type(value)} ({value!r})")
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ctx.error(path, f"expected a string, got {_toml_type(value)} ({value!r})")
+    if tp in (int, bool, str):
+        # bool is a subclass of int, but true/false is no integer here.
+        if not isinstance(value, tp) or (tp is int and isinstance(value, bool)):
+            raise ctx.error(path, f"expected {_describe(tp)}, got {_toml_type(value)} ({value!r})")
         return value
     if origin is tuple or tp is tuple or tp is list or origin in (list, abc.Sequence):
         if not isinstance(value, list):
@@ -286,7 +279,7 @@ def _convert(value: Any, tp: Any, path: str, ctx: _Ctx) -> Any:
     return value
 
 
-def _field_type(cls: type, f: dataclasses.Field, hints: dict[str, Any]) -> Any:
+def _field_type(f: dataclasses.Field, hints: dict[str, Any]) -> Any:
     tp = hints.get(f.name, f.type)
     if isinstance(tp, str):
         # Unresolvable string annotation: infer from the default value.
@@ -310,10 +303,15 @@ def _hints(cls: type) -> dict[str, Any]:
         return {}
 
 
+def _did_you_mean(word: str, choices, cutoff: float) -> str:
+    """'; did you mean 'x'?' for the closest of choices, or ''."""
+    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=cutoff)
+    return f"; did you mean '{close[0]}'?" if close else ""
+
+
 def _unknown_key(key: str, valid: list[str], path: str, ctx: _Ctx) -> ScenarioError:
-    close = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-    hint = f"; did you mean '{close[0]}'?" if close else ""
-    return ctx.error(path, f"unknown key{hint} (valid keys here: {', '.join(valid)})")
+    return ctx.error(path, f"unknown key{_did_you_mean(key, valid, 0.6)} "
+                     f"(valid keys here: {', '.join(valid)})")
 
 
 def _kwargs(cls: type, table: dict, prefix: str, ctx: _Ctx,
@@ -333,13 +331,13 @@ def _kwargs(cls: type, table: dict, prefix: str, ctx: _Ctx,
             continue
         if key not in fields:
             raise _unknown_key(key, valid, path, ctx)
-        out[key] = _convert(value, _field_type(cls, fields[key], hints), path, ctx)
+        out[key] = _convert(value, _field_type(fields[key], hints), path, ctx)
     for name, f in fields.items():
         if name not in out and f.default is dataclasses.MISSING \
                 and f.default_factory is dataclasses.MISSING:
             path = f"{prefix}.{name}" if prefix else name
             raise ctx.error(path, f"missing required key (expected "
-                            f"{_describe(_field_type(cls, f, hints))})")
+                            f"{_describe(_field_type(f, hints))})")
     return out
 
 
@@ -375,10 +373,8 @@ def _choose(kinds: dict[str, type], table: dict, key: str, prefix: str, ctx: _Ct
         raise ctx.error(path, f"expected a string (one of: {', '.join(kinds)}), "
                         f"got {_toml_type(name)}")
     if name not in kinds:
-        close = difflib.get_close_matches(name, list(kinds), n=1, cutoff=0.5)
-        hint = f"; did you mean '{close[0]}'?" if close else ""
-        raise ctx.error(path, f"unknown {key} '{name}'{hint} (expected one of: "
-                        f"{', '.join(kinds)})")
+        raise ctx.error(path, f"unknown {key} '{name}'{_did_you_mean(name, kinds, 0.5)} "
+                        f"(expected one of: {', '.join(kinds)})")
     return kinds[name]
 
 
@@ -493,19 +489,22 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
                     initial_errors=initial, expect=expect)
 
 
-def _shipped():
-    """The shipped scenarios folder: package data when installed, else the
-    source checkout's top-level scenarios/ (running from a clone)."""
+def shipped_dir() -> Path:
+    """The shipped scenarios folder: package data when installed (or bundled in
+    an FMU), else the source checkout's top-level scenarios/."""
     try:
-        return importlib.resources.files("ggins.scenarios")
-    except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "scenarios"
+        p = Path(str(importlib.resources.files("ggins.scenarios")))
+        if p.is_dir():
+            return p
+    except (ModuleNotFoundError, TypeError):
+        pass
+    return Path(__file__).resolve().parent.parent / "scenarios"
 
 
 def shipped() -> dict[str, str]:
     """Shipped scenarios: {name: one-line description}, sorted by name."""
     out = {}
-    for entry in sorted(_shipped().iterdir(), key=lambda e: e.name):
+    for entry in sorted(shipped_dir().iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".toml"):
             out[entry.name[:-5]] = description_of(entry.read_text(encoding="utf-8"))
     return out
@@ -529,11 +528,10 @@ def load(name_or_path: str | Path | None = None) -> Scenario:
     if p.exists():
         raise ScenarioError(f"{p}: not a file")
     key = p.name[:-5] if p.name.endswith(".toml") else p.name
-    entry = _shipped() / f"{key}.toml"
+    entry = shipped_dir() / f"{key}.toml"
     if p.parent == Path(".") and entry.is_file():
         return loads(entry.read_text(encoding="utf-8"), source=f"{key}.toml", name=key)
     names = list(shipped())
-    close = difflib.get_close_matches(key, names, n=1, cutoff=0.5)
-    hint = f"; did you mean '{close[0]}'?" if close else ""
     raise ScenarioError(f"{name_or_path}: no such scenario file, nor a shipped scenario "
-                        f"of that name{hint} (shipped: {', '.join(names)}; see 'ggins scenarios')")
+                        f"of that name{_did_you_mean(key, names, 0.5)} "
+                        f"(shipped: {', '.join(names)}; see 'ggins scenarios')")

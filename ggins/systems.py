@@ -75,15 +75,21 @@ def _model_description(fmu: Path):
     return read_model_description(str(fmu))
 
 
-def _check_connections(truth_md, nav_md, truth_fmu: Path, nav_fmu: Path) -> None:
-    """Refuse FMUs that lack a connected variable, naming the FMU and the variable."""
-    t_out = {v.name for v in truth_md.modelVariables if v.causality == "output"}
-    n_in = {v.name for v in nav_md.modelVariables if v.causality == "input"}
+def _load_pair(out_dir, truth_fmu: str, nav_fmu: str):
+    """(truth path, nav path, truth model description, nav model description) of the
+    two FMUs in out_dir, refused when a connected variable is missing (naming the FMU
+    and the variable)."""
+    out_dir = Path(out_dir)
+    tf, nf = out_dir / truth_fmu, out_dir / nav_fmu
+    tmd, nmd = _model_description(tf), _model_description(nf)
+    t_out = {v.name for v in tmd.modelVariables if v.causality == "output"}
+    n_in = {v.name for v in nmd.modelVariables if v.causality == "input"}
     for src, dst in CONNECTIONS:
         if src not in t_out:
-            raise ValueError(f"{truth_fmu.name}: no output named {src!r} to connect")
+            raise ValueError(f"{tf.name}: no output named {src!r} to connect")
         if dst not in n_in:
-            raise ValueError(f"{nav_fmu.name}: no input named {dst!r} to connect")
+            raise ValueError(f"{nf.name}: no input named {dst!r} to connect")
+    return tf, nf, tmd, nmd
 
 
 def _fmt(x: float) -> str:
@@ -100,8 +106,7 @@ def write_osp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigat
     the default parameters are a consistent system.
     """
     out_dir = Path(out_dir)
-    tf, nf = out_dir / truth_fmu, out_dir / nav_fmu
-    _check_connections(_model_description(tf), _model_description(nf), tf, nf)
+    _load_pair(out_dir, truth_fmu, nav_fmu)          # the FMUs exist and connect
 
     ET.register_namespace("", _OSP_NS)
     q = lambda tag: f"{{{_OSP_NS}}}{tag}"  # noqa: E731 - namespaced tag
@@ -148,9 +153,7 @@ def write_ssp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigat
     description.
     """
     out_dir = Path(out_dir)
-    tf, nf = out_dir / truth_fmu, out_dir / nav_fmu
-    tmd, nmd = _model_description(tf), _model_description(nf)
-    _check_connections(tmd, nmd, tf, nf)
+    tf, nf, tmd, nmd = _load_pair(out_dir, truth_fmu, nav_fmu)
 
     ET.register_namespace("ssd", _SSD_NS)
     ET.register_namespace("ssc", _SSC_NS)
@@ -234,9 +237,7 @@ def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGN
                                         ModelVariable, Unknown)
 
     out_dir = Path(out_dir)
-    tf, nf = out_dir / truth_fmu, out_dir / nav_fmu
-    tmd, nmd = _model_description(tf), _model_description(nf)
-    _check_connections(tmd, nmd, tf, nf)
+    tf, nf, tmd, nmd = _load_pair(out_dir, truth_fmu, nav_fmu)
 
     truth_c = Component(name=TRUTH, filename=tf, modelDescription=tmd)
     nav_c = Component(name=NAV, filename=nf, modelDescription=nmd)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from ggins import cli
+from ggins import cli, fmubuild
 from ggins.results import read_results
 from ggins.scenario import load, shipped
 
@@ -59,23 +59,23 @@ def test_run_builds_missing_fmus(tmp_path, capsys):
                    "--fmu-dir", fmus, "--no-plot") == 0
     assert "building" in capsys.readouterr().err
     assert (fmus / "GGTruth.fmu").is_file() and (fmus / "GGNavigator.fmu").is_file()
-    assert cli.stale_fmus(fmus) == []
+    assert fmubuild.stale_fmus(fmus) == []
     assert not (tmp_path / "o" / "errors.png").exists()      # --no-plot
 
 
 def test_stale_fmus_are_detected(tmp_path, built_fmus):
     import shutil
-    assert cli.stale_fmus(built_fmus) == []
+    assert fmubuild.stale_fmus(built_fmus) == []
     d = tmp_path / "f"
     d.mkdir()
     (d / "GGTruth.fmu").write_bytes(b"not an fmu")                       # unreadable build id
     shutil.copy2(built_fmus / "GGNavigator.fmu", d / "GGNavigator.fmu")
-    assert cli.stale_fmus(d) == ["GGTruth"]
+    assert fmubuild.stale_fmus(d) == ["GGTruth"]
     (d / "GGTruth.fmu").unlink()
-    assert cli.stale_fmus(d) == ["GGTruth"]                              # missing
+    assert fmubuild.stale_fmus(d) == ["GGTruth"]                              # missing
     past = time.time() - 10 * 365 * 86400                                # older than its script
     os.utime(d / "GGNavigator.fmu", (past, past))
-    assert "GGNavigator" in cli.stale_fmus(d)
+    assert "GGNavigator" in fmubuild.stale_fmus(d)
 
 
 def test_run_in_process_with_overrides(tmp_path, capsys):
@@ -238,7 +238,7 @@ def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch
     import shutil
     d = tmp_path / "f"
     shutil.copytree(built_fmus, d)
-    monkeypatch.setattr(cli, "stale_fmus", lambda fmu_dir: [])    # do not rebuild it
+    monkeypatch.setattr(fmubuild, "stale_fmus", lambda fmu_dir: [])    # do not rebuild it
     (d / "GGTruth.fmu").write_bytes(b"PK\x05\x06" + b"\0" * 18)    # an empty zip
     assert run_cli("validate", "--fmu-dir", d) == 1
     assert "GGTruth.fmu: " in capsys.readouterr().out

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from ggins.errors import cli_main
-from ggins.errors.analysis import (SimSettings, analyse, body_parallel, equatorial_truth,
-                                   navigate, realised_bias, to_json)
+from ggins.errors.analysis import (SimSettings, analyse, equatorial_truth, navigate,
+                                   realised_bias, to_json)
 from ggins.errors.eq16 import (CHANNELS, EquatorialCase, eq16_closed_form, eq16_first_order,
                                eq16_rhs, exact_equatorial_rhs, solve_constant_linear)
-from ggins.errors.linear import (CHANNEL_INDEX, NX, LinearModel, decode_matrix, jacobians,
-                                 nav_rhs, reading_error_to_input, truth_point)
+from ggins.errors.linear import (CHANNEL_INDEX, NX, LinearModel, body_parallel, decode_matrix,
+                                 jacobians, nav_rhs, reading_error_to_input, truth_point)
 from ggins.errors.resolution import (check_by_simulation, double_precision_floor,
                                      required_resolution)
 from ggins.errors.sources import SOURCES, source
@@ -179,13 +179,9 @@ def test_linearisation_follows_navigator_on_a_manoeuvring_flight():
     run = body_parallel(navigate(biased, n, h, every=10, dw=dw))
     sim = run - base
     lm = LinearModel(ideal, n * h, h)
-    th = 0.5 * h * np.arange(2 * n + 1)
-    f1, A1, w1 = decode(biased.sample(th)[0], sc.gradiometer.L)
-    f0, A0, w0 = decode(ideal.sample(th)[0], sc.gradiometer.L)
-    du = np.concatenate([f1 - f0, (A1 - A0).reshape(-1, 9), w1 - w0], -1)
     dx0 = np.zeros(NX)
     dx0[0:3] = dw
-    lin = lm.propagate(dx0, du)[::10, CHANNEL_INDEX]
+    lin = lm.propagate(dx0, lm.input_error(biased))[::10, CHANNEL_INDEX]
     rel = rel_rms(lin, sim)
     assert np.all(rel < 0.02), dict(zip(CHANNELS, rel))
 
@@ -368,7 +364,7 @@ def test_monte_carlo_small():
     assert res.errors.shape == (6, len(res.t), 9)
     assert np.all(res.sigma[-1] > 0)
     assert res.within().all(), res.table()
-    # Different seeds really differ, and the same seed reproduces.
+    # Different seeds really differ.
     assert not np.allclose(res.errors[0], res.errors[1])
 
 

@@ -186,29 +186,30 @@ def _toml_value(v):
     return repr(v)
 
 
+def _default_keys(obj):
+    """TOML lines setting every init field of a dataclass instance to its value."""
+    return "\n".join(f"{f.name} = {_toml_value(getattr(obj, f.name))}"
+                     for f in dataclasses.fields(obj) if f.init)
+
+
 @pytest.mark.parametrize("kind", sorted(trajectory_kinds()))
 def test_every_field_of_every_trajectory_is_a_valid_key(kind):
     """The dataclass fields are the schema: all of them, with their defaults, round-trip."""
     cls = trajectory_kinds()[kind]
-    lines = [f"{f.name} = {_toml_value(getattr(cls(), f.name))}"
-             for f in dataclasses.fields(cls) if f.init]
-    text = MINIMAL.replace('kind = "Stationary"', f'kind = "{kind}"\n' + "\n".join(lines))
+    text = MINIMAL.replace('kind = "Stationary"', f'kind = "{kind}"\n' + _default_keys(cls()))
     assert loads(text).trajectory == cls()
 
 
 @pytest.mark.parametrize("model", sorted(earth_models()))
 def test_every_field_of_every_earth_model_is_a_valid_key(model):
     cls = earth_models()[model]
-    lines = [f"{f.name} = {_toml_value(getattr(cls(), f.name))}"
-             for f in dataclasses.fields(cls) if f.init]
-    text = MINIMAL.replace('model = "ZonalEarth"', f'model = "{model}"\n' + "\n".join(lines))
+    text = MINIMAL.replace('model = "ZonalEarth"', f'model = "{model}"\n' + _default_keys(cls()))
     assert loads(text).field.base == cls()
 
 
 def test_every_instrument_error_field_is_a_valid_key():
     e = gradiometer.InstrumentErrors()
-    lines = [f"{f.name} = {_toml_value(getattr(e, f.name))}" for f in dataclasses.fields(e)]
-    sc = loads(MINIMAL + "\n[gradiometer.errors]\n" + "\n".join(lines) + "\n")
+    sc = loads(MINIMAL + "\n[gradiometer.errors]\n" + _default_keys(e) + "\n")
     assert sc.gradiometer.errors == e
 
 

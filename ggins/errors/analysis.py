@@ -16,20 +16,19 @@ Backends (``backend``):
 """
 from __future__ import annotations
 
-import dataclasses
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .. import OUTPUT_NAMES
 from ..gradiometer import Gradiometer, InstrumentErrors
 from ..gravity import GravityField, PointMass
-from ..rotation import quat_to_dcm
 from ..trajectory import EquatorialCruise
 from ..truth import Truth
 from .eq16 import CHANNELS, EquatorialCase, eq16_closed_form, eq16_first_order
-from .linear import CHANNEL_INDEX, NX, LinearModel, decode
+from .linear import NX, LinearModel, body_parallel
 from .sources import SOURCES, Source
 
 BACKENDS = ("fmu", "in-process", "direct")
@@ -38,6 +37,9 @@ BACKENDS = ("fmu", "in-process", "direct")
 #: is at least this fraction of the largest RMS among the three channels of the same
 #: quantity (r, v or g) for that source.
 NOTICEABLE = 0.01
+
+#: Unit of each quantity, by the first letter of its channel name.
+UNITS = {"r": "m", "v": "m/s", "g": "m/s²"}
 
 
 def equatorial_truth(case: EquatorialCase, dt: float, errors: InstrumentErrors | None = None) -> Truth:
@@ -73,11 +75,12 @@ def scenario_text(case: EquatorialCase, duration: float, step: float, record_int
 class SimSettings:
     """How the nonlinear runs are made.
 
-    step [s]: co-simulation step (the error dynamics are slow, ω₀ ≈ 1.24e-3 rad/s; the
-    differenced error is step-independent to ~1e-6 relative at 1 s, see the docs);
+    step [s]: co-simulation step (the error dynamics are slow, ω₀ ≈ 1.24e-3 rad/s; at
+    1 s the differenced error is within 5e-6 relative of that at 0.1 s, see the docs);
     record [s]: interval of the compared samples (a multiple of step);
-    backend: one of BACKENDS; fmu_dir: folder with the built FMUs (built when missing
-    or stale if build_fmus; parallel workers must not build, they would race).
+    backend: one of BACKENDS; fmu_dir: folder with the built FMUs (default
+    ``fmubuild.DEFAULT_OUT``; built there when missing or stale if build_fmus;
+    parallel workers must not build, they would race).
     """
 
     duration: float
@@ -106,22 +109,23 @@ class SimSettings:
 
     @property
     def every(self) -> int:
+        """Steps per compared sample."""
         return int(round(self.record / self.step))
 
+    def fmus(self) -> Path:
+        """The folder of the FMUs, built there first if build_fmus and missing or stale."""
+        from .. import fmubuild
 
-def body_parallel(nav) -> np.ndarray:
-    """Navigator outputs (n, 19) → r, v, g on its own body-parallel axes (n, 9)."""
-    nav = np.asarray(nav, float)
-    C = quat_to_dcm(nav[:, 12:16])
-    out = [np.einsum("nji,nj->ni", C, nav[:, s:s + 3]) for s in (0, 3, 6)]
-    return np.concatenate(out, -1)
+        fmu_dir = Path(self.fmu_dir) if self.fmu_dir is not None else fmubuild.DEFAULT_OUT
+        if self.build_fmus:
+            fmubuild.ensure_fmus(fmu_dir)
+        return fmu_dir
 
 
 def navigate(truth: Truth, n: int, step: float, every: int = 1, dw=(0.0, 0.0, 0.0)) -> np.ndarray:
     """Run the in-process navigator n steps of ``step`` [s] on ``truth`` (any scenario),
     started from the true state with the rate off by dw (3,) [rad/s]; outputs (m, 19)
     every ``every`` steps, m = n // every + 1."""
-    from .. import OUTPUT_NAMES
     from ..navigator import Navigator
 
     readings, state = truth.sample(step * np.arange(n + 1))
@@ -145,28 +149,19 @@ def _run_direct(case, s: SimSettings, bias, dw, noise_psd, seed):
 
 
 def _run_cosim(case, s: SimSettings, bias, dw, noise_psd, seed):
-    from .. import cosim, fmubuild
+    from .. import cosim
     from ..results import read_results
     from ..scenario import loads
-    from .. import OUTPUT_NAMES
 
     text = scenario_text(case, s.duration, s.step, s.record, bias, dw, noise_psd, seed)
     scenario = loads(text, "<ggins errors>", name="errors")
-    kw = {}
-    if s.backend == "fmu":
-        fmu_dir = Path(s.fmu_dir) if s.fmu_dir is not None else fmubuild.DEFAULT_OUT
-        if s.build_fmus:
-            fmubuild.ensure_fmus(fmu_dir)
-        kw = {"mode": "fmu", "fmu_dir": fmu_dir}
-    else:
-        kw = {"mode": "in-process"}
+    kw = {"mode": "fmu", "fmu_dir": s.fmus()} if s.backend == "fmu" else {"mode": "in-process"}
     with tempfile.TemporaryDirectory(prefix="ggins-errors-") as tmp:
         result = cosim.run(scenario, tmp, progress=s.progress, **kw)
         if not result.complete:
             raise RuntimeError(f"co-simulation did not complete: {result.status}")
         res = read_results(result.results_path)
-        nav = np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
-    return nav
+        return np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
 
 
 def run_navigation(case: EquatorialCase, s: SimSettings, bias=None, dw=None,
@@ -183,17 +178,6 @@ def realised_bias(src: Source, case: EquatorialCase) -> np.ndarray:
     """The reading biases that realise ``src`` (δA kept symmetric as realised)."""
     r0, _ = equatorial_truth(case, 1.0).sample(np.array([0.0]))
     return src.realised_bias(case.L, r0[0])
-
-
-def realised_input_error(case: EquatorialCase, lm: LinearModel, bias) -> np.ndarray:
-    """δu (2n+1, 15) the decoder actually sees on the linear model's half-step grid:
-    decode(biased readings) − decode(ideal readings), in floating point."""
-    th = 0.5 * lm.h * np.arange(2 * lm.n + 1)
-    ideal, _ = equatorial_truth(case, lm.h).sample(th)
-    biased, _ = equatorial_truth(case, lm.h, InstrumentErrors(bias=tuple(bias))).sample(th)
-    f1, A1, w1 = decode(biased, case.L)
-    f0, A0, w0 = decode(ideal, case.L)
-    return np.concatenate([f1 - f0, (A1 - A0).reshape(-1, 9), w1 - w0], -1)
 
 
 @dataclass
@@ -221,15 +205,18 @@ def channel_metrics(sim, eq16, linear, first_order=None) -> dict:
     rel_rms = RMS(model − sim)/RMS(sim); None when the simulated channel is exactly 0.
     """
     rs = _rms(sim)
+
+    def rel(model, j):
+        return float(_rms(model[:, j] - sim[:, j]) / rs[j]) if rs[j] > 0 else None
+
     out = {}
     for j, ch in enumerate(CHANNELS):
-        group = rs[3 * (j // 3): 3 * (j // 3) + 3]
-        rel = (lambda m: float(_rms(m[:, j] - sim[:, j]) / rs[j]) if rs[j] > 0 else None)
+        group = rs[3 * (j // 3): 3 * (j // 3) + 3]        # the same quantity: r, v or g
         out[ch] = {"sim_max": float(np.max(np.abs(sim[:, j]))),
                    "eq16_max": float(np.max(np.abs(eq16[:, j]))),
                    "linear_max": float(np.max(np.abs(linear[:, j]))),
-                   "eq16_rel_rms": rel(eq16), "linear_rel_rms": rel(linear),
-                   "first_order_rel_rms": None if first_order is None else rel(first_order),
+                   "eq16_rel_rms": rel(eq16, j), "linear_rel_rms": rel(linear, j),
+                   "first_order_rel_rms": None if first_order is None else rel(first_order, j),
                    "noticeable": bool(rs[j] > 0 and rs[j] >= NOTICEABLE * group.max())}
     return out
 
@@ -251,18 +238,19 @@ def analyse(case: EquatorialCase = EquatorialCase(), settings: SimSettings | Non
         sim = run - base
         dx0 = np.zeros(NX)
         dx0[0:3] = dw
-        lin = lm.propagate(dx0, realised_input_error(case, lm, bias))[:, CHANNEL_INDEX]
+        du = lm.input_error(equatorial_truth(case, lm.h, InstrumentErrors(bias=tuple(bias))))
+        lin = lm.channels(dx0, du)
         e16 = eq16_closed_form(t, case, **src.eq16_args())
         e1 = eq16_first_order(t, case, **src.eq16_args())
-        m = min(len(t), len(sim))
-        r = CaseResult(src, t[:m], sim[:m], e16[:m], lin[:m], e1[:m])
+        r = CaseResult(src, t, sim, e16, lin, e1)
         r.metrics = channel_metrics(r.sim, r.eq16, r.linear, r.first_order)
         results.append(r)
     return results
 
 
 def to_json(results: list[CaseResult]) -> dict:
-    """The issue's JSON shape: {"cases": [{"source", "value", "channels": {...}}]}."""
+    """The JSON document of ``ggins errors --json``:
+    {"cases": [{"source", "value", "channels": {channel: {sim_max, …, linear_rel_rms}}}]}."""
     keys = ("sim_max", "eq16_max", "linear_max", "eq16_rel_rms", "linear_rel_rms")
     return {"cases": [{"source": r.source.name, "value": r.source.value,
                        "channels": {ch: {k: r.metrics[ch][k] for k in keys} for ch in CHANNELS}}
@@ -275,7 +263,6 @@ def _fmt_rel(x):
 
 def table(results: list[CaseResult]) -> str:
     """A readable table: per source and channel, peaks and relative RMS differences [%]."""
-    units = {"r": "m", "v": "m/s", "g": "m/s²"}
     lines = [f"{'source':>6} {'ch':>3} {'unit':>5} {'sim_max':>11} {'eq16_max':>11} "
              f"{'linear_max':>11} {'eq16 %':>7} {'lin %':>7} {'1st %':>7}",
              "-" * 78]
@@ -283,7 +270,7 @@ def table(results: list[CaseResult]) -> str:
         for ch in CHANNELS:
             m = r.metrics[ch]
             mark = "*" if m["noticeable"] else " "
-            lines.append(f"{r.source.name:>6} {ch:>3} {units[ch[0]]:>5} {m['sim_max']:11.4e} "
+            lines.append(f"{r.source.name:>6} {ch:>3} {UNITS[ch[0]]:>5} {m['sim_max']:11.4e} "
                          f"{m['eq16_max']:11.4e} {m['linear_max']:11.4e} "
                          f"{_fmt_rel(m['eq16_rel_rms']):>7} {_fmt_rel(m['linear_rel_rms']):>7} "
                          f"{_fmt_rel(m['first_order_rel_rms']):>7}{mark}")
@@ -296,14 +283,14 @@ def table(results: list[CaseResult]) -> str:
 
 
 def plot(results: list[CaseResult], out_dir: Path) -> list[Path]:
-    """One PNG per source: sim, eq. 16 and linear model per channel (3×3 grid)."""
+    """One PNG per source, a 3×3 grid of the channels: the simulation, the complete
+    linearisation, eq. 16 and its first-order correction."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    units = {"r": "m", "v": "m/s", "g": "m/s²"}
     paths = []
     for r in results:
         fig, axes = plt.subplots(3, 3, figsize=(13, 9), sharex=True)
@@ -314,12 +301,12 @@ def plot(results: list[CaseResult], out_dir: Path) -> list[Path]:
             ax.plot(tm, r.linear[:, j], "C1--", lw=1.4, label="complete linearisation")
             ax.plot(tm, r.eq16[:, j], "C0:", lw=1.6, label="eq. 16 (seed)")
             ax.plot(tm, r.first_order[:, j], "C2-.", lw=0.9, label="eq. 16 + first order in v₀/R")
-            ax.set_title(f"δ{ch[0]}_{ch[1]} [{units[ch[0]]}]", fontsize=10)
+            ax.set_title(f"δ{ch[0]}_{ch[1]} [{UNITS[ch[0]]}]", fontsize=10)
             ax.grid(alpha=0.3)
             if j // 3 == 2:
                 ax.set_xlabel("t [min]")
         axes[0, 0].legend(fontsize=8)
-        fig.suptitle(f"{r.source.name} = {r.source.value:g} (seed's equatorial case, "
+        fig.suptitle(f"{r.source.name} = {r.source.value:g} {r.source.unit} (seed's equatorial case, "
                      "body-parallel axes: x along track, z up)")
         fig.tight_layout()
         p = out_dir / f"errors_{r.source.name}.png"

@@ -1,8 +1,8 @@
 """``ggins errors``: the seed's error analysis (eqs. 15-16) against the co-simulation.
 
     ggins errors [--json [FILE]] [--out DIR] [--duration S] [--step S]
-                 [--backend fmu|in-process|direct] [--sources dax,dwy,...]
-                 [--monte-carlo N [--noise-psd Q] [--scheduler ADDRESS]]
+                 [--backend fmu|in-process|direct] [--fmu-dir DIR] [--sources dax,dwy,...]
+                 [--monte-carlo N [--noise-psd Q] [--scheduler ADDRESS | --workers N]]
                  [--resolution] [--no-plot]
 
 Prints the table; writes one PNG per source into DIR (default runs/errors) and,
@@ -16,8 +16,9 @@ import json
 import sys
 from pathlib import Path
 
+from ..cli import positive_number
 from .analysis import BACKENDS, SimSettings, analyse, plot, table, to_json
-from .eq16 import EquatorialCase
+from .eq16 import CHANNELS, EquatorialCase
 from .resolution import report as resolution_report
 from .sources import SOURCES, source
 
@@ -32,16 +33,6 @@ class _UsageError(Exception):
     pass
 
 
-def _positive(text):
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and v < float("inf")):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return v
-
-
 def _parser():
     case = EquatorialCase()
     p = _Parser(prog="ggins errors", description=(
@@ -52,9 +43,9 @@ def _parser():
                    help="write the JSON results (FILE; DIR/errors.json if omitted; - for stdout)")
     p.add_argument("--out", default="runs/errors", metavar="DIR",
                    help="folder for the plots and the JSON (default: runs/errors)")
-    p.add_argument("--duration", type=_positive, default=None, metavar="S",
+    p.add_argument("--duration", type=positive_number, default=None, metavar="S",
                    help=f"seconds (default one Schuler period, {case.schuler_period:.1f} s)")
-    p.add_argument("--step", type=_positive, default=1.0, metavar="S",
+    p.add_argument("--step", type=positive_number, default=1.0, metavar="S",
                    help="co-simulation step [s] (default 1; the error dynamics are slow)")
     p.add_argument("--backend", choices=BACKENDS, default="fmu",
                    help="fmu: the two FMUs through fmpy (default); in-process: the same "
@@ -68,7 +59,7 @@ def _parser():
                    help="print the seed's resolution claims as a calculation and exit")
     p.add_argument("--monte-carlo", type=int, default=0, metavar="N",
                    help="run an N-run noise Monte-Carlo instead (dask.distributed)")
-    p.add_argument("--noise-psd", type=_positive, default=None, metavar="Q",
+    p.add_argument("--noise-psd", type=positive_number, default=None, metavar="Q",
                    help="Monte-Carlo reading noise, root PSD [m/s²/√Hz] (default 1e-12)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="existing dask scheduler (default: a LocalCluster with --workers)")
@@ -101,13 +92,13 @@ def _monte_carlo(args, case, out_dir):
                           progress=sys.stderr.isatty())
     print(res.table())
     if args.json is not None:
+        ok = res.within([len(res.t) - 1])[0]
         doc = {"monte_carlo": {"n_runs": len(res.seeds), "noise_psd": res.noise_psd,
                                "t": float(res.t[-1]), "bounds_ratio": [float(b) for b in res.bounds()],
                                "channels": {ch: {"sigma": float(res.sigma[-1, j]),
                                                  "spread": float(res.spread[-1, j]),
-                                                 "within": bool(res.within([len(res.t) - 1])[0, j])}
-                                            for j, ch in enumerate(("rx", "ry", "rz", "vx", "vy",
-                                                                    "vz", "gx", "gy", "gz"))}}}
+                                                 "within": bool(ok[j])}
+                                            for j, ch in enumerate(CHANNELS)}}}
         p = _write_json(doc, args.json, out_dir)
         if p:
             print(f"wrote {p}")
@@ -141,10 +132,9 @@ def cli_main(argv: list[str]) -> int:
     except ValueError as exc:
         print(f"ggins errors: {exc}", file=sys.stderr)
         return 2
-    except OSError as exc:               # e.g. --scheduler unreachable, --out not writable
-        print(f"ggins errors: {exc}", file=sys.stderr)
-        return 1
-    except RuntimeError as exc:          # a co-simulation that failed (CosimError) or stopped
+    except (OSError, RuntimeError) as exc:
+        # OSError: e.g. --scheduler unreachable; RuntimeError: a co-simulation that
+        # failed (CosimError) or stopped.
         print(f"ggins errors: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -156,13 +146,17 @@ def cli_main(argv: list[str]) -> int:
           f"L = {case.L:g} m, {settings.duration:.1f} s, step {settings.step:g} s, "
           f"backend {settings.backend}")
     say(table(results))
-    if not args.no_plot:
-        paths = plot(results, out_dir)
-        say(f"wrote {len(paths)} plots into {out_dir}")
-    if args.json is not None:
-        p = _write_json(to_json(results), args.json, out_dir)
-        if p:
-            say(f"wrote {p}")
+    try:
+        if not args.no_plot:
+            paths = plot(results, out_dir)
+            say(f"wrote {len(paths)} plots into {out_dir}")
+        if args.json is not None:
+            p = _write_json(to_json(results), args.json, out_dir)
+            if p:
+                say(f"wrote {p}")
+    except OSError as exc:               # e.g. --out not writable
+        print(f"ggins errors: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -1,5 +1,6 @@
 """The seed's error equations for the equatorial case: eq. 16, its printed closed-form
-solutions, and the exact (constant-coefficient) linearisation they approximate.
+solutions, the exact (constant-coefficient) linearisation they approximate, and eq. 16
+corrected to first order in w = v₀/R.
 
 The case (seed, after eq. 15): a non-rotating spherical Earth (ω_e = 0), constant
 speed v₀ along the equator, body x along track, z up, y = z × x. On body-parallel
@@ -166,9 +167,8 @@ def exact_equatorial_rhs(case: EquatorialCase, da, dw, dA):
     couple x and z) and the 2wv₀δω_y, wv₀δω_x parts of (ΩδΩ + δΩΩ)v.
     The full δA matrix may be given; only its column x acts (v ∥ x).
     """
-    da, dw = _vec(da, "da"), _vec(dw, "dw")
-    Axx, Ayx, Azx = _dA_column(dA)
-    g, R, w0, v0, w = case.g, case.radius, case.w0, case.speed, case.w
+    dw = _vec(dw, "dw")
+    v0, w = case.speed, case.w
     F, f = eq16_rhs(case, da, dw, dA)
     rx, ry, rz, vx, vy, vz, gx, gy, gz = range(9)
     # −ω×δ(·) with ω = w ŷ: x-component −w δ(·)_z, z-component +w δ(·)_x.
@@ -223,10 +223,10 @@ def eq16_first_order(t, case: EquatorialCase = EquatorialCase(), da=(0, 0, 0), d
     t = np.asarray(t, float)
     da, dw = _vec(da, "da"), _vec(dw, "dw")
     dr0, dv0 = _vec(dr0, "dr0"), _vec(dv0, "dv0")
-    Axx, Ayx, Azx = _dA_column(dA)
+    Axx, _, Azx = _dA_column(dA)
     x0 = eq16_closed_form(t, case, da, dw, dA, dr0, dv0, dg0)
     xi, eta = eq16_constants(case, da, dw, dA, dv0, dg0)
-    g, R, w0, w, v0 = case.g, case.radius, case.w0, case.w, case.speed
+    R, w0, w, v0 = case.radius, case.w0, case.w, case.speed
     lam = np.sqrt(2.0) * w0
     s, c = np.sin(w0 * t), np.cos(w0 * t)
     sh, ch = np.sinh(lam * t), np.cosh(lam * t)

@@ -3,7 +3,7 @@
 The navigation equations (physics.md first-order form of the seed's eqs. 3, 4, 9-14),
 state x (19,) on body-parallel axes, inputs u (15,) decoded from the readings:
 
-    x = [ω (3) | ω_e (3) | r (3) | v (3) | g (3) | q (4)]     (STATE slices below)
+    x = [ω (3) | ω_e (3) | r (3) | v (3) | g (3) | q (4)]     (slices W, WE, R, V, G, Q)
     u = [f_O (3) | A (9, row-major) | ω̇ (3)]                (eqs. 7-9)
 
     ω̇   = ω̇_meas                               (eq. 12 integrated)
@@ -40,14 +40,9 @@ CHANNEL_INDEX = np.arange(6, 15)
 _H_CS = 1e-30  # complex step; any tiny value works since nothing is subtracted
 
 
-def _cross(a, b):
-    """a × b on the last axis; works for complex arrays."""
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], -1)
-
-
 def _qmul(p, q):
+    """p ⊗ q (scalar first) for complex arrays too: ``rotation.quat_multiply`` casts to
+    float, which would discard the complex step."""
     pw, px, py, pz = (p[..., i] for i in range(4))
     qw, qx, qy, qz = (q[..., i] for i in range(4))
     return np.stack([pw*qw - px*qx - py*qy - pz*qz,
@@ -68,12 +63,12 @@ def nav_rhs(x, u):
     wr = w - we
     Av = np.einsum("...ij,...j->...i", A, v)
     # G v = A v + Ω²v + Ω̇v − Ω'²v  (eq. 5 with eq. 7)
-    Gv = Av + _cross(w, _cross(w, v)) + _cross(wd, v) - _cross(we, _cross(we, v))
-    out = [wd,
-           -_cross(w, we),
-           v - _cross(wr, r),                          # eq. 4
-           f + g - _cross(w + we, v),                  # eq. 3
-           Gv - _cross(wr, g),                         # eq. 4
+    Gv = Av + np.cross(w, np.cross(w, v)) + np.cross(wd, v) - np.cross(we, np.cross(we, v))
+    out = [wd,                                       # eq. 12
+           -np.cross(w, we),
+           v - np.cross(wr, r),                      # eq. 4
+           f + g - np.cross(w + we, v),              # eq. 3
+           Gv - np.cross(wr, g),                     # eq. 4
            0.5 * _qmul(q, np.concatenate([np.zeros_like(wr[..., :1]), wr], -1))]
     return np.concatenate(out, -1)
 
@@ -88,10 +83,24 @@ def jacobians(x, u):
     return np.moveaxis(Fx, 0, -1), np.moveaxis(Fu, 0, -1)
 
 
+def decoded_input(readings, L):
+    """Readings (..., 18) [m/s²] → the navigator's input u (..., 15) = (f_O, A row-major,
+    ω̇), decoded by eqs. 7-9."""
+    f, A, wd = decode(readings, L)
+    return np.concatenate([f, A.reshape(A.shape[:-2] + (9,)), wd], -1)
+
+
 def decode_matrix(L):
     """The decoding as a matrix D (15, 18): u = D · readings (eqs. 7-9 are linear)."""
-    f, A, wd = decode(np.eye(18), L)
-    return np.concatenate([f, A.reshape(18, 9), wd], -1).T
+    return decoded_input(np.eye(18), L).T
+
+
+def body_parallel(states) -> np.ndarray:
+    """States (n, 19) in OUTPUT_NAMES order → r, v, g on their own body-parallel axes
+    (n, 9), i.e. C_ebᵀ x_e in CHANNELS order."""
+    states = np.asarray(states, float)
+    C = quat_to_dcm(states[:, 12:16])
+    return np.concatenate([np.einsum("nji,nj->ni", C, states[:, s:s + 3]) for s in (0, 3, 6)], -1)
 
 
 def reading_error_to_input(bias, L):
@@ -110,14 +119,9 @@ def truth_point(truth: Truth, t):
                   Gradiometer(truth.gradiometer.L, InstrumentErrors()), truth.dt)
     readings, state = ideal.sample(t)
     q = state[:, 12:16]
-    C = quat_to_dcm(q)
-    to_b = lambda v_e: np.einsum("nji,nj->ni", C, v_e)
-    we_b = to_b(np.broadcast_to([0.0, 0.0, truth.field.omega_e], (len(q), 3)))
-    x = np.concatenate([state[:, 9:12], we_b, to_b(state[:, 0:3]), to_b(state[:, 3:6]),
-                        to_b(state[:, 6:9]), q], -1)
-    f, A, wd = decode(readings, ideal.gradiometer.L)
-    u = np.concatenate([f, A.reshape(-1, 9), wd], -1)
-    return x, u
+    we_b = np.einsum("nji,j->ni", quat_to_dcm(q), [0.0, 0.0, truth.field.omega_e])
+    x = np.concatenate([state[:, 9:12], we_b, body_parallel(state), q], -1)
+    return x, decoded_input(readings, ideal.gradiometer.L)
 
 
 class LinearModel:
@@ -133,30 +137,43 @@ class LinearModel:
         self.n = int(round(duration / h))
         self.h = duration / self.n
         self.t = self.h * np.arange(self.n + 1)
-        th = 0.5 * self.h * np.arange(2 * self.n + 1)
-        x, u = truth_point(truth, th)
-        self.x, self.u = x, u
-        self.F, self.B = jacobians(x, u)
+        self.t_half = 0.5 * self.h * np.arange(2 * self.n + 1)
+        self.x, self.u = truth_point(truth, self.t_half)
+        self.F, self.B = jacobians(self.x, self.u)
         self.L = truth.gradiometer.L
+
+    def input_error(self, truth: Truth) -> np.ndarray:
+        """δu (2n+1, 15) on the half-step grid as the decoder sees it: the decoded
+        readings of ``truth`` (the same motion with instrument errors) minus the ideal
+        ones, in floating point (rounding of the biased readings included)."""
+        return decoded_input(truth.sample(self.t_half)[0], self.L) - self.u
+
+    def _rk4(self, y0, rate, symmetric=False):
+        """y (n+1, ...) at t_k of ẏ = rate(i, y), i indexing the half-step grid (RK4);
+        symmetric: keep y = yᵀ against rounding (a covariance)."""
+        h = self.h
+        y = np.array(y0, float)
+        out = np.empty((self.n + 1,) + y.shape)
+        out[0] = y
+        for k in range(self.n):
+            i = 2 * k
+            k1 = rate(i, y)
+            k2 = rate(i + 1, y + 0.5 * h * k1)
+            k3 = rate(i + 1, y + 0.5 * h * k2)
+            k4 = rate(i + 2, y + h * k3)
+            y = y + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            if symmetric:
+                y = 0.5 * (y + y.T)
+            out[k + 1] = y
+        return out
 
     def propagate(self, dx0=None, du=None):
         """δx (n+1, 19) for initial error dx0 (19,) and input error du: (15,) constant,
         or (2n+1, 15) on the half-step grid."""
-        F, B, h = self.F, self.B, self.h
-        dx = np.zeros(NX) if dx0 is None else np.asarray(dx0, float).copy()
+        F = self.F
         du = np.zeros(NU) if du is None else np.asarray(du, float)
-        b = np.einsum("nij,j->ni", B, du) if du.ndim == 1 else np.einsum("nij,nj->ni", B, du)
-        out = np.empty((self.n + 1, NX))
-        out[0] = dx
-        for k in range(self.n):
-            i = 2 * k
-            k1 = F[i] @ dx + b[i]
-            k2 = F[i + 1] @ (dx + 0.5 * h * k1) + b[i + 1]
-            k3 = F[i + 1] @ (dx + 0.5 * h * k2) + b[i + 1]
-            k4 = F[i + 2] @ (dx + h * k3) + b[i + 2]
-            dx = dx + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            out[k + 1] = dx
-        return out
+        b = np.einsum("nij,j->ni", self.B, du) if du.ndim == 1 else np.einsum("nij,nj->ni", self.B, du)
+        return self._rk4(np.zeros(NX) if dx0 is None else dx0, lambda i, dx: F[i] @ dx + b[i])
 
     def channels(self, dx0=None, du=None):
         """The nine body-parallel channels rx … gz (n+1, 9) of ``propagate``."""
@@ -167,26 +184,14 @@ class LinearModel:
         PSD noise_psd [m/s²/√Hz] on all 18 channels (independent)."""
         D = decode_matrix(self.L)
         Qu = noise_psd**2 * D @ D.T
-        Qx = np.einsum("nij,jk,nlk->nil", self.B, Qu, self.B)
-        F, h = self.F, self.h
-        P = np.zeros((NX, NX)) if P0 is None else np.asarray(P0, float).copy()
-        out = np.empty((self.n + 1, NX, NX))
-        out[0] = P
+        Qx = np.einsum("nij,jk,nlk->nil", self.B, Qu, self.B)      # B Q_u Bᵀ
+        F = self.F
 
-        def dP(i, P):
+        def dP(i, P):                                              # Ṗ = F P + P Fᵀ + B Q_u Bᵀ
             FP = F[i] @ P
             return FP + FP.T + Qx[i]
 
-        for k in range(self.n):
-            i = 2 * k
-            k1 = dP(i, P)
-            k2 = dP(i + 1, P + 0.5 * h * k1)
-            k3 = dP(i + 1, P + 0.5 * h * k2)
-            k4 = dP(i + 2, P + h * k3)
-            P = P + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            P = 0.5 * (P + P.T)
-            out[k + 1] = P
-        return out
+        return self._rk4(np.zeros((NX, NX)) if P0 is None else P0, dP, symmetric=True)
 
     def channel_std(self, noise_psd: float):
         """1-σ of the nine channels (n+1, 9) under white reading noise."""

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..gradiometer import decode
+
 EOTVOS = 1e-9  # s⁻² per eötvös
 
 
@@ -73,8 +75,6 @@ def resolution_table(L: float = 0.1) -> list[dict]:
 def check_by_simulation(eps: float, L: float = 0.1, n: int = 200_000, seed: int = 1) -> dict:
     """Monte-Carlo of the decoding with readings quantised to eps [m/s²]: returns the
     RMS and max errors of A and ω̇ (a check of the formulas above, not of the seed)."""
-    from ..gradiometer import decode
-
     rng = np.random.default_rng(seed)
     true = rng.normal(0.0, 1.0, (n, 18))
     quant = np.round(true / eps) * eps

@@ -28,9 +28,23 @@ class Source:
     name: str
     value: float
 
+    def __post_init__(self):
+        kind, axes = self.name[:2], self.name[2:]
+        known = (kind in ("da", "dw") and len(axes) == 1) or (kind == "dA" and len(axes) == 2)
+        if not known or any(a not in _AX for a in axes):
+            raise ValueError(f"error source {self.name!r}: expected da<axis>, dw<axis> or "
+                             "dA<axis><axis> with axes x, y, z")
+        if not np.isfinite(self.value):
+            raise ValueError(f"error source {self.name}: value must be finite, got {self.value!r}")
+
     @property
     def kind(self) -> str:
         return self.name[:2]   # "da", "dw" or "dA"
+
+    @property
+    def unit(self) -> str:
+        """Unit of ``value``."""
+        return {"da": "m/s²", "dw": "rad/s", "dA": "s⁻²"}[self.kind]
 
     def bias(self, L: float) -> np.ndarray:
         """Reading biases (18,) [m/s²], order a1_x … a6_z, that realise this error."""
@@ -59,11 +73,12 @@ class Source:
         if self.kind != "dA" or self.name[2] == self.name[3]:
             return b
         f0 = np.asarray(readings0, float).reshape(6, 3)
+        bb = b.reshape(6, 3)
         i, k = _AX[self.name[2]], _AX[self.name[3]]
         pairs = [(k, i), (i, k)]          # (column = pair, row = axis)
+        # Pair col is triads 2·col (at −L/2) and 2·col + 1 (at +L/2); "coarse" = larger readings.
         coarse = max(pairs, key=lambda p: abs(f0[2 * p[0] + 1, p[1]]) + abs(f0[2 * p[0], p[1]]))
         fine = pairs[1] if coarse == pairs[0] else pairs[0]
-        bb = b.reshape(6, 3)
         col, row = coarse
         plus, minus = 2 * col + 1, 2 * col
         realised = ((f0[plus, row] + bb[plus, row]) - (f0[minus, row] + bb[minus, row])
@@ -93,7 +108,7 @@ class Source:
         return {"da": da, "dw": dw, "dA": dA}
 
 
-#: The issue's nine sources with their sizes.
+#: The nine sources analysed, each at the size the analysis uses.
 SOURCES = tuple(
     [Source(f"da{a}", 1e-6) for a in "xyz"]
     + [Source(f"dw{a}", 1e-9) for a in "xyz"]
@@ -101,7 +116,7 @@ SOURCES = tuple(
 
 
 def source(name: str, value: float | None = None) -> Source:
-    """Look up a source by name (value defaults to the issue's size)."""
+    """Look up a source by name (value defaults to its size in ``SOURCES``)."""
     for s in SOURCES:
         if s.name == name:
             return s if value is None else Source(name, float(value))
