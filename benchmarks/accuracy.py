@@ -9,9 +9,11 @@ start-up (the first ORDER reports are extrapolations from fewer samples).
 """
 import sys
 
+from ggins.gradiometer import Gradiometer
 from ggins.gravity import BuriedMass, GravityField, PointMass, ZonalEarth
 from ggins.roundtrip import navigate, peak_errors
 from ggins.trajectory import EquatorialCruise, Flight, Stationary, Tumbling
+from ggins.truth import Truth
 
 _FIELD = GravityField(ZonalEarth(), (BuriedMass(45.1, 10.1, 8000.0, 5e14),))
 
@@ -29,10 +31,10 @@ CASES = {
 
 def main(names):
     for name in names or CASES:
-        states, out, cost = navigate(*CASES[name])
-        e = peak_errors(states, out)
-        print(f"{name:20s} " + "  ".join(f"{k} {v:.2g}" for k, v in e.items())
-              + f"  us_per_step {cost:.1f}", flush=True)
+        trajectory, field, duration, h = CASES[name]
+        trip = navigate(Truth(trajectory, field, Gradiometer(), h), duration)
+        print(f"{name:20s} " + "  ".join(f"{k} {v:.2g}" for k, v in peak_errors(trip).items())
+              + f"  us_per_step {trip.us_per_step:.1f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ggins.errors import cli_main
-from ggins.errors.analysis import (SimSettings, analyse, equatorial_truth, navigate,
+from ggins.errors.analysis import (SimSettings, analyse, equatorial_truth,
                                    realised_bias, to_json)
 from ggins.errors.eq16 import (CHANNELS, EquatorialCase, eq16_closed_form, eq16_first_order,
                                eq16_rhs, exact_equatorial_rhs, solve_constant_linear)
@@ -16,6 +16,7 @@ from ggins.errors.resolution import (check_by_simulation, double_precision_floor
                                      required_resolution)
 from ggins.errors.sources import SOURCES, source
 from ggins.gradiometer import Gradiometer, InstrumentErrors, decode
+from ggins.roundtrip import navigate
 from ggins.truth import Truth
 
 CASE = EquatorialCase()
@@ -175,8 +176,8 @@ def test_linearisation_follows_navigator_on_a_manoeuvring_flight():
     dw = np.array([1e-7, -2e-7, 1.5e-7])
     biased = Truth(ideal.trajectory, ideal.field,
                    Gradiometer(sc.gradiometer.L, InstrumentErrors(bias=tuple(bias))), h)
-    base = body_parallel(navigate(ideal, n, h, every=10))
-    run = body_parallel(navigate(biased, n, h, every=10, dw=dw))
+    base = body_parallel(navigate(ideal, n * h, every=10).outputs)
+    run = body_parallel(navigate(biased, n * h, every=10, dw0_b=dw).outputs)
     sim = run - base
     lm = LinearModel(ideal, n * h, h)
     dx0 = np.zeros(NX)

@@ -21,8 +21,13 @@ J2_ANOMALY = GravityField(ZonalEarth(J3=0.0, J4=0.0), (BuriedMass(45.1, 10.1, 80
 FULL = GravityField(ZonalEarth(), (BuriedMass(45.1, 10.1, 8000.0, 5e14),))
 
 
+def run(trajectory, field, duration, h):
+    """Ideal readings at step h [s] through the navigator for duration [s]."""
+    return navigate(Truth(trajectory, field, Gradiometer(), h), duration)
+
+
 def test_flight_600s():
-    e = peak_errors(*navigate(Flight(), J2_ANOMALY, 600.0, 0.01)[:2])
+    e = peak_errors(run(Flight(), J2_ANOMALY, 600.0, 0.01))
     # measured (J2-J4 Earth): 1.7e-6 m, 9.0e-9 m/s, 4.6e-12 rad
     assert e["position"] <= 1e-4
     assert e["velocity"] <= 1e-6
@@ -31,12 +36,12 @@ def test_flight_600s():
 
 @pytest.mark.slow
 def test_flight_3600s():
-    e = peak_errors(*navigate(Flight(), FULL, 3600.0, 0.01)[:2])
+    e = peak_errors(run(Flight(), FULL, 3600.0, 0.01))
     assert e["position"] <= 1e-2       # measured 4.9e-4 m
 
 
 def test_tumbling_120s():
-    e = peak_errors(*navigate(Tumbling(), FULL, 120.0, 0.01)[:2])
+    e = peak_errors(run(Tumbling(), FULL, 120.0, 0.01))
     # measured: 9.4e-11 rad, 1.8e-11 rad/s, 4.1e-6 m
     assert e["attitude"] <= 2e-6
     assert e["rate"] <= 1e-8
@@ -44,7 +49,7 @@ def test_tumbling_120s():
 
 
 def test_seed_equatorial_case_at_the_floating_point_floor():
-    e = peak_errors(*navigate(EquatorialCruise(), GravityField(PointMass(), omega_e=0.0), 300.0, 0.01)[:2])
+    e = peak_errors(run(EquatorialCruise(), GravityField(PointMass(), omega_e=0.0), 300.0, 0.01))
     # Floor: r ~ 6.4e6 m has an ulp of 9e-10 m; readings carry ~1e-15 m/s² rounding.
     # measured over 300 s: 1.1e-8 m, 1.4e-11 m/s, 3e-21 rad/s, 9e-15 rad
     assert e["position"] <= 1e-6
@@ -54,7 +59,7 @@ def test_seed_equatorial_case_at_the_floating_point_floor():
 
 
 def test_stationary_at_the_floating_point_floor():
-    e = peak_errors(*navigate(Stationary(), FULL, 300.0, 0.01)[:2])
+    e = peak_errors(run(Stationary(), FULL, 300.0, 0.01))
     # At rest the readings are constant, so their rounding acts as a bias: at most
     # ulp(9.8 m/s²)/L = 1.8e-14 rad/s² on ω̇, so a rate error ≤ 1.8e-14·t (5.4e-12 rad/s
     # at 300 s) and an attitude error ≤ 0.9e-14·t² (8e-10 rad). measured over 300 s:
@@ -65,13 +70,13 @@ def test_stationary_at_the_floating_point_floor():
 
 
 def test_at_least_fourth_order_convergence():
-    coarse = peak_errors(*navigate(Flight(), FULL, 300.0, 0.04)[:2])["position"]
-    fine = peak_errors(*navigate(Flight(), FULL, 300.0, 0.02)[:2])["position"]
+    coarse = peak_errors(run(Flight(), FULL, 300.0, 0.04))["position"]
+    fine = peak_errors(run(Flight(), FULL, 300.0, 0.02))["position"]
     assert coarse / fine >= 8          # measured 62 (sixth order)
 
 
 def test_startup_leaves_no_low_order_rate_error():
-    states, out, _ = navigate(Tumbling(), FULL, 1.0, 0.01)
+    states, out, _ = run(Tumbling(), FULL, 1.0, 0.01)
     rate_error = np.linalg.norm(out[ORDER:, 9:12] - states[ORDER:, 9:12], axis=1).max()
     # An O(h²) start (Euler, or a linear mid-point) leaves ~1e-5…1e-7 rad/s here;
     # measured 5.8e-12 rad/s (the quintic interpolation of ω̇ over the start-up).
@@ -92,7 +97,7 @@ def test_the_reading_at_t_drives_the_step_from_t():
 
 
 def test_geodetic_outputs_match_the_truth():
-    states, out, _ = navigate(Flight(), FULL, 20.0, 0.01)
+    states, out, _ = run(Flight(), FULL, 20.0, 0.01)
     assert np.abs(out[ORDER:, 16:18] - states[ORDER:, 16:18]).max() < 1e-13   # rad
     assert np.abs(out[ORDER:, 18] - states[ORDER:, 18]).max() < 1e-6          # m
 

@@ -25,6 +25,7 @@ import numpy as np
 from .. import OUTPUT_NAMES
 from ..gradiometer import Gradiometer, InstrumentErrors
 from ..gravity import GravityField, PointMass
+from ..roundtrip import navigate
 from ..trajectory import EquatorialCruise
 from ..truth import Truth
 from .eq16 import CHANNELS, EquatorialCase, eq16_closed_form, eq16_first_order
@@ -122,30 +123,10 @@ class SimSettings:
         return fmu_dir
 
 
-def navigate(truth: Truth, n: int, step: float, every: int = 1, dw=(0.0, 0.0, 0.0)) -> np.ndarray:
-    """Run the in-process navigator n steps of ``step`` [s] on ``truth`` (any scenario),
-    started from the true state with the rate off by dw (3,) [rad/s]; outputs (m, 19)
-    every ``every`` steps, m = n // every + 1."""
-    from ..navigator import Navigator
-
-    readings, state = truth.sample(step * np.arange(n + 1))
-    x0 = state[0]
-    nav = Navigator(truth.gradiometer.L, truth.field.omega_e, x0[0:3], x0[3:6], x0[6:9],
-                    x0[9:12] + np.asarray(dw, float), x0[12:16])
-    out = np.empty((n // every + 1, len(OUTPUT_NAMES)))
-    out[0] = nav.outputs()
-    advance = nav.step
-    for k in range(n):
-        advance(readings[k], step)
-        if (k + 1) % every == 0:
-            out[(k + 1) // every] = nav.outputs()
-    return out
-
-
 def _run_direct(case, s: SimSettings, bias, dw, noise_psd, seed):
     errors = InstrumentErrors(bias=tuple(bias), noise_psd=noise_psd, seed=seed)
     truth = equatorial_truth(case, s.step, errors)
-    return navigate(truth, int(round(s.duration / s.step)), s.step, s.every, dw)
+    return navigate(truth, s.duration, s.every, dw).outputs
 
 
 def _run_cosim(case, s: SimSettings, bias, dw, noise_psd, seed):
