@@ -36,9 +36,9 @@ def dcm_to_quat(C):
     tr = np.trace(C, axis1=-2, axis2=-1)
     d = np.stack([tr, C[..., 0, 0], C[..., 1, 1], C[..., 2, 2]], -1)
     i = np.argmax(d, axis=-1)
-    q = np.empty(C.shape[:-2] + (4,))
     c = C
-    # Each branch computes the quaternion from the component that is largest.
+    # Each candidate computes the quaternion from one of the four components; the
+    # one whose component is largest is taken.
     cand = [
         np.stack([1 + tr, c[..., 2, 1] - c[..., 1, 2], c[..., 0, 2] - c[..., 2, 0], c[..., 1, 0] - c[..., 0, 1]], -1),
         np.stack([c[..., 2, 1] - c[..., 1, 2], 1 + 2 * c[..., 0, 0] - tr, c[..., 0, 1] + c[..., 1, 0], c[..., 0, 2] + c[..., 2, 0]], -1),
