@@ -26,7 +26,10 @@ def motions(draw):
         q = np.array([1.0, 0, 0, 0])
     q /= np.linalg.norm(q)
     r = geodetic_to_ecef(lat, lon, h)[None]
-    return Motion(np.zeros(1), r, np.zeros((1, 3)), np.array([draw(vec3(30.0))]), quat_to_dcm(q)[None],
+    # |a| ≤ 20 m/s² per axis keeps every reading component below 32 m/s², where its
+    # float64 rounding is ≤ 1.8e-15 m/s²: a pair difference over L = 0.1 m is then
+    # exact to 3.6e-5 E, the floor of 18 double-precision readings.
+    return Motion(np.zeros(1), r, np.zeros((1, 3)), np.array([draw(vec3(20.0))]), quat_to_dcm(q)[None],
                   q[None], np.array([draw(vec3(3.0))]), np.array([draw(vec3(5.0))]))
 
 
