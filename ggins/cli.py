@@ -52,13 +52,12 @@ def _build_fmus(fmu_dir: Path, models=None) -> dict[str, Path]:
 
 
 def _ensure_fmus(fmu_dir: Path) -> None:
-    """Build the FMUs that are missing or stale."""
+    """Build the FMUs that are missing or stale (and refresh the system files)."""
     from ggins import fmubuild
-    stale = fmubuild.stale_fmus(fmu_dir)
-    if stale:
-        _note(f"building {', '.join(f'{m}.fmu' for m in stale)} into {fmu_dir} "
-              f"(missing or built from other sources)")
-        _build_fmus(fmu_dir, stale)
+    try:
+        fmubuild.ensure_fmus(fmu_dir, note=_note)
+    except OSError as exc:
+        raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- #

@@ -34,6 +34,8 @@ from .scenario import DEFAULT_SCENARIO, shipped_dir
 
 #: modelIdentifier -> slave script file name (in the ggins.fmu_src package).
 SLAVES = {"GGNavigator": "ggnavigator_slave.py", "GGTruth": "ggtruth_slave.py"}
+#: System descriptions written beside the FMUs by ``ggins build`` (ggins.systems).
+SYSTEM_FILES = ("OspSystemStructure.xml", "GGSystem.ssp", "GGSystem.fmu")
 #: Default output folder of build_fmu.py / ggins build (git-ignored).
 DEFAULT_OUT = Path("build") / "fmu"
 #: Default experiment written into both model descriptions.
@@ -245,9 +247,22 @@ def stale_fmus(out_dir: str | Path = DEFAULT_OUT) -> list[str]:
     return stale
 
 
-def ensure_fmus(out_dir: str | Path = DEFAULT_OUT) -> dict[str, Path]:
-    """Build the FMUs in out_dir that are missing or stale; return all paths."""
+def ensure_fmus(out_dir: str | Path = DEFAULT_OUT, note=None) -> dict[str, Path]:
+    """Build the FMUs in out_dir that are missing or stale; return all paths.
+
+    System descriptions already in out_dir (OSP, SSP, container) hold or name the
+    FMUs, so they are rewritten after a rebuild rather than left stale. ``note``,
+    if given, is called with a one-line message before building.
+    """
+    out_dir = Path(out_dir)
     stale = stale_fmus(out_dir)
     if stale:
+        if note is not None:
+            note(f"building {', '.join(f'{m}.fmu' for m in stale)} into {out_dir} "
+                 "(missing or built from other sources)")
+        had_systems = any((out_dir / f).exists() for f in SYSTEM_FILES)
         build_fmus(out_dir, stale)
-    return {m: Path(out_dir) / f"{m}.fmu" for m in SLAVES}
+        if had_systems:
+            from .systems import write_systems
+            write_systems(out_dir)
+    return {m: out_dir / f"{m}.fmu" for m in SLAVES}

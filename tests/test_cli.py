@@ -251,3 +251,16 @@ def test_errors_dispatches_to_the_error_analysis(monkeypatch):
                         raising=False)
     assert run_cli("errors", "--foo", "bar") == 7
     assert seen == [["--foo", "bar"]]
+
+
+def test_a_rebuild_refreshes_the_system_files(tmp_path, built_fmus):
+    import shutil
+    d = tmp_path / "f"
+    shutil.copytree(built_fmus, d)
+    from ggins.systems import write_systems
+    write_systems(d)
+    before = {f: (d / f).stat().st_mtime_ns for f in fmubuild.SYSTEM_FILES}
+    (d / "GGTruth.fmu").write_bytes(b"not an fmu")                 # stale: must be rebuilt
+    fmubuild.ensure_fmus(d)
+    assert fmubuild.stale_fmus(d) == []
+    assert all((d / f).stat().st_mtime_ns > before[f] for f in fmubuild.SYSTEM_FILES)
