@@ -167,8 +167,11 @@ def cmd_validate(args) -> int:
     fmu_dir = _fmu_dir(args.fmu_dir)
     _ensure_fmus(fmu_dir)
     bad = 0
-    for model in fmubuild.SLAVES:
-        path = fmu_dir / f"{model}.fmu"
+    paths = [fmu_dir / f"{model}.fmu" for model in fmubuild.SLAVES]
+    container = fmu_dir / "GGSystem.fmu"
+    if container.exists():                      # written by ggins build
+        paths.append(container)
+    for path in paths:
         problems = validate_fmu(str(path))
         if problems:
             bad += 1
