@@ -147,14 +147,10 @@ class GGNavigator(GGSlave):
         if self._out_of_step(current_time, self._t0 + nav.t, step_size):
             return False
         v, i0 = self._rt.v, self._in0
-        u = v[i0:i0 + 18]
-        if not fmuslave.all_finite(u):
-            bad = ", ".join(f"{self._rt.names[i0 + j]} = {x!r}" for j, x in enumerate(u)
-                            if not math.isfinite(x))
-            return self._discard(current_time, f"non-finite input {bad}")
         saved = nav.get_state()
         try:
-            nav.step(u, step_size)
+            # Navigator.step refuses a non-finite reading, naming it, before changing anything.
+            nav.step(v[i0:i0 + 18], step_size)
             y = nav.outputs()
             if not fmuslave.all_finite(y):
                 bad = [n for n, x in zip(ggins.OUTPUT_NAMES, y) if not math.isfinite(x)]
