@@ -65,9 +65,12 @@ def ecef_to_geodetic(r_e):
 
 
 def ecef_to_geodetic_scalar(x, y, z):
-    """Plain-float version of :func:`ecef_to_geodetic` for the per-step hot path."""
+    """Plain-float version of :func:`ecef_to_geodetic` for the per-step hot path.
+
+    Only +, −, ×, ÷, sqrt, pow and atan2 (no hypot, whose rounding differs between
+    libraries), so the C core, which mirrors it, gets the same bits."""
     a, b, e2, ep2 = WGS84_A, WGS84_B, WGS84_E2, WGS84_EP2
-    p = math.hypot(x, y)
+    p = math.sqrt(x * x + y * y)
     f54 = 54.0 * b * b * z * z
     g = p * p + (1.0 - e2) * z * z - e2 * (a * a - b * b)
     c = e2 * e2 * f54 * p * p / (g * g * g)
@@ -79,7 +82,7 @@ def ecef_to_geodetic_scalar(x, y, z):
           + math.sqrt(0.5 * a * a * (1.0 + 1.0 / q) - pp * (1.0 - e2) * z * z / (q * (1.0 + q))
                       - 0.5 * pp * p * p))
     d = p - e2 * r0
-    u = math.hypot(d, z)
+    u = math.sqrt(d * d + z * z)
     v = math.sqrt(d * d + (1.0 - e2) * z * z)
     z0 = b * b * z / (a * v)
     return math.atan2(z + ep2 * z0, p), math.atan2(y, x), u * (1.0 - b * b / (a * v))

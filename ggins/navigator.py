@@ -1,9 +1,9 @@
-"""The gyro-free navigator: the seed's ideal algorithm, streaming, sixth order.
+"""The gyro-free navigator: the ideal algorithm of Tsai (1998), streaming, sixth order.
 
 Inputs are the 18 readings only; there is no gravity model and no gyroscope.
-From each sample the decoding (seed eqs. 7-9) gives f_O, the symmetric part S of
-A and ω̇. The navigation equations of the seed (eqs. 3, 4, 10-14, first-order form
-of the design notes) are integrated with r, v, g resolved on E axes rather than
+From each sample the decoding (the paper's eqs. 7-9) gives f_O, the symmetric part S
+of A and ω̇. The paper's navigation equations (eqs. 3, 4, 10-14, in the first-order
+form of the README's "The system") are integrated with r, v, g resolved on E axes rather than
 body-parallel axes: the two are the same equations seen through C_eb, and on E
 axes the transport terms (ω − ω_e)× drop out, which keeps a tumbling body's fast
 rotation out of the translational states:
@@ -24,36 +24,88 @@ first intervals are integrated by sub-stepped RK4 on the polynomial through all
 start-up samples, so no low-order rate error is ever committed (ω is a pure
 integral of ω̇ and would keep such an error forever).
 
+Reproducible arithmetic. The state update is compensated (Knuth's two-sum): each
+state component carries the rounding error of its last update, so increments below
+half an ulp of the state (h·v ≈ 1e-11 m against an ulp of 9.3e-10 m at |r| ≈ 6.4e6 m)
+accumulate instead of being rounded away. Every sum is written out in a fixed order
+(no BLAS, no ``sum()``, whose algorithm changed in Python 3.12, and the Adams weights
+are exact fractions rounded once), so the C core in ``native/`` repeats the same
+operations and gets the same bits; it mirrors this module function for function.
+
 The hot loop is plain Python floats: numpy's per-call overhead on 3-vectors
 would cost more than the arithmetic.
 """
 import math
-
-import numpy as np
+from fractions import Fraction
+from typing import NamedTuple
 
 from . import INPUT_NAMES
 from .earth import ecef_to_geodetic_scalar
 
 ORDER = 6  # Adams order: samples in the derivative history
-# The state is 16 floats: w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3).
+STATE_SIZE = 16  # w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3)
+DECODED_SIZE = 12  # f_O (3), S11 S22 S33 S12 S13 S23, ω̇ (3)
 
 
 def _adams_weights(nodes):
     """∫₀¹ of the Lagrange basis on `nodes` (in steps from the newest committed
-    sample): the weights of an Adams formula, newest node first."""
+    sample): the weights of an Adams formula, newest node first. Computed in exact
+    fractions and rounded once, so they equal the C core's literal fractions."""
     weights = []
     for j in nodes:
-        basis = np.poly1d([1.0])
+        poly = [Fraction(1)]                     # basis polynomial in τ, lowest power first
         for m in nodes:
-            if m != j:
-                basis *= np.poly1d([1.0, -m]) / (j - m)
-        antiderivative = basis.integ()
-        weights.append(float(antiderivative(1.0) - antiderivative(0.0)))
-    return np.array(weights)
+            if m != j:                           # multiply by (τ − m)/(j − m)
+                poly = [Fraction(0)] + poly
+                for i in range(len(poly) - 1):
+                    poly[i] -= m * poly[i + 1]
+                poly = [c / (j - m) for c in poly]
+        weights.append(float(sum(c / (i + 1) for i, c in enumerate(poly))))
+    return tuple(weights)
 
 
-_AB = _adams_weights(range(0, -ORDER, -1))        # Adams–Bashforth: nodes 0, −1, …
-_AM = _adams_weights(range(1, 1 - ORDER, -1))     # Adams–Moulton: nodes 1, 0, −1, …
+AB_WEIGHTS = _adams_weights(range(0, -ORDER, -1))     # Adams–Bashforth: nodes 0, −1, …
+AM_WEIGHTS = _adams_weights(range(1, 1 - ORDER, -1))  # Adams–Moulton: nodes 1, 0, −1, …
+
+
+def _weighted(weights, rows):
+    """Σ_j weights[j]·rows[j], component by component, summed in order j = 0, 1, …"""
+    acc = [weights[0] * c for c in rows[0]]
+    for w, row in zip(weights[1:], rows[1:]):
+        acc = [a + w * c for a, c in zip(acc, row)]
+    return acc
+
+
+def _accumulate(x, lo, increment):
+    """Compensated x + increment: (x', lo') with x' + lo' = x + (increment + lo) exactly
+    (Knuth's two-sum), so the part of an increment below half an ulp of x is kept."""
+    xs, los = [], []
+    for a, c, d in zip(x, lo, increment):
+        b = d + c
+        s = a + b
+        bb = s - a
+        xs.append(s)
+        los.append((a - (s - bb)) + (b - bb))
+    return tuple(xs), tuple(los)
+
+
+class NavigatorState(NamedTuple):
+    """The whole internal state of a Navigator: plain numbers only.
+
+    k: samples consumed; h [s]: the fixed step (None before the first step);
+    x, lo: committed state (16 floats, see STATE_SIZE) and the rounding error its
+    compensated update carries (None before the multistep starts); hist: ORDER
+    derivative rows of 16, newest first (None likewise); start: the decoded
+    start-up samples (12 floats each, fewer than ORDER); report: the state
+    reported at the current time (16 floats).
+    """
+    k: int
+    h: float | None
+    x: tuple | None
+    lo: tuple | None
+    hist: tuple | None
+    start: tuple
+    report: tuple
 
 
 def _finite(values):
@@ -81,9 +133,11 @@ class Navigator:
                 raise ValueError(f"Navigator: {name} must be finite, got {v}")
         if not L > 0:
             raise ValueError(f"Navigator: baseline L must be positive, got {L!r} m")
-        qn = math.hypot(*(float(x) for x in q0_eb))   # hypot: no overflow for huge components
-        if abs(qn - 1.0) > 1e-6:
-            raise ValueError(f"Navigator: q0_eb must be a unit quaternion, |q| = {qn!r}")
+        qw, qx, qy, qz = (float(x) for x in q0_eb)
+        qn = math.sqrt(qw*qw + qx*qx + qy*qy + qz*qz)
+        if not abs(qn - 1.0) <= 1e-6:
+            shown = math.hypot(qw, qx, qy, qz)   # the true norm, even where the squares overflow
+            raise ValueError(f"Navigator: q0_eb must be a unit quaternion, |q| = {shown!r}")
         self.L, self.omega_e = float(L), float(omega_e)
         q = [float(x) / qn for x in q0_eb]
         self._x0 = tuple(float(x) for x in (*w0_b, *q, *r0_e, *v0_e, *g0_e))
@@ -94,19 +148,21 @@ class Navigator:
         """Back to the initial state, exactly."""
         self._k = 0              # samples consumed
         self._h = None           # the (fixed) step
-        self._x = None           # committed state (ndarray) at the newest committed sample
-        self._hist = None        # derivatives (ORDER, 16) at the newest ORDER samples, newest first
+        self._x = None           # committed state (16-tuple) at the newest committed sample
+        self._lo = None          # its compensation: the rounding error of its last update
+        self._hist = None        # derivatives (ORDER tuples of 16) at the newest samples, newest first
         self._start = ()         # decoded samples of the start-up phase (the first ORDER)
-        self._report = self._x0  # state reported at the current time (tuple)
+        self._report = self._x0  # state reported at the current time (16-tuple)
 
     def get_state(self):
-        """A snapshot of the whole internal state. Arrays are never modified in
-        place, so the snapshot shares them safely; it is picklable."""
-        return (self._k, self._h, self._x, self._hist, self._start, self._report)
+        """A NavigatorState snapshot of the whole internal state (immutable tuples)."""
+        return NavigatorState(self._k, self._h, self._x, self._lo, self._hist, self._start,
+                              self._report)
 
-    def set_state(self, snapshot):
-        """Restore a snapshot from get_state(); continuing is then bit-identical."""
-        self._k, self._h, self._x, self._hist, self._start, self._report = snapshot
+    def set_state(self, state):
+        """Restore a NavigatorState from get_state(); continuing is then bit-identical."""
+        (self._k, self._h, self._x, self._lo, self._hist, self._start,
+         self._report) = NavigatorState(*state)
 
     @property
     def t(self):
@@ -144,11 +200,11 @@ class Navigator:
                              "(readings out of any physical range?)")
         # Commit only now, so a refused step leaves everything as it was.
         self._h = h
-        self._x, self._hist, self._start, self._report = update
+        self._x, self._lo, self._hist, self._start, self._report = update
         self._k += 1
 
     def _decode(self, a):
-        """Readings → (f_O, S = sym(A), ω̇) as 12 floats, seed eqs. 7-9.
+        """Readings → (f_O, S = sym(A), ω̇) as 12 floats, eqs. 7-9.
 
         Column k of M is pair k's difference over L; A = −M (eq. 7), so
         S = −(M + Mᵀ)/2 and ω̇ = vee((M − Mᵀ)/2) (eq. 9).
@@ -206,63 +262,75 @@ class Navigator:
                 c20*yx + c21*yy + c22*yz)
 
     # ------------------------------------------------------------- integrators
-    # Each returns the update (x, hist, start, report) without touching self.
-    def _rk4(self, x, u0, um, u1, h):
-        """One RK4 interval (tuples) with inputs at its start, middle and end."""
+    # Each returns the update (x, lo, hist, start, report) without touching self.
+    def _rk4(self, x, lo, u0, um, u1, h):
+        """One RK4 interval with inputs at its start, middle and end; the update of
+        (x, lo) is compensated."""
         f = self._deriv
         k1 = f(x, u0)
         k2 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k1)), um)
         k3 = f(tuple(a + 0.5 * h * b for a, b in zip(x, k2)), um)
         k4 = f(tuple(a + h * b for a, b in zip(x, k3)), u1)
-        return tuple(a + h / 6.0 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4))
+        return _accumulate(x, lo, [h / 6.0 * (b + 2.0 * (c + d) + e)
+                                   for b, c, d, e in zip(k1, k2, k3, k4)])
 
     def _start_path(self, samples, n, h, substeps=8):
-        """States at t_0 … t_n by RK4 from x_0, inputs from the polynomial through the
-        start-up samples (Lagrange in τ = (t − t_0)/h). Each interval is split into
-        `substeps` RK4 steps: the start is committed forever (a rate error made here
-        never decays), so it is integrated to the accuracy of the interpolation."""
+        """States (x, lo) at t_0 … t_n by RK4 from x_0, inputs from the polynomial
+        through the start-up samples (Lagrange in τ = (t − t_0)/h). Each interval is
+        split into `substeps` RK4 steps: the start is committed forever (a rate error
+        made here never decays), so it is integrated to the accuracy of the
+        interpolation."""
         nodes = range(len(samples))
 
         def u_at(tau):
-            w = [math.prod((tau - m) / (j - m) for m in nodes if m != j) for j in nodes]
-            return tuple(sum(wj * uj[c] for wj, uj in zip(w, samples)) for c in range(12))
+            weights = []
+            for j in nodes:
+                w = 1.0
+                for m in nodes:
+                    if m != j:
+                        w *= (tau - m) / (j - m)
+                weights.append(w)
+            return _weighted(weights, samples)
 
-        xs = [self._x0]
-        x, d = self._x0, 1.0 / substeps
+        x, lo, d = self._x0, (0.0,) * STATE_SIZE, 1.0 / substeps
+        path = [(x, lo)]
         for j in range(n):
             for s in range(substeps):
                 tau = j + s * d
-                x = self._rk4(x, u_at(tau), u_at(tau + 0.5 * d), u_at(tau + d), h * d)
-            xs.append(x)
-        return xs
+                x, lo = self._rk4(x, lo, u_at(tau), u_at(tau + 0.5 * d), u_at(tau + d), h * d)
+            path.append((x, lo))
+        return path
 
     def _startup_predict(self, u, h):
         """Samples 0 … ORDER−2: report a prediction from the samples so far
         (extrapolated over the last interval); nothing is committed."""
         start = self._start + (u,)
-        return None, None, start, self._start_path(start, len(start), h)[-1]
+        return None, None, None, start, self._start_path(start, len(start), h)[-1][0]
 
     def _startup_commit(self, u, h):
         """Sample ORDER−1: RK4 over the first ORDER−1 intervals on the polynomial
         through all start-up samples (interpolation only), then start the multistep."""
         start = self._start + (u,)
-        xs = self._start_path(start, ORDER - 1, h)
-        hist = np.array([self._deriv(x, uj) for x, uj in zip(reversed(xs), reversed(start))])
-        x = np.array(xs[-1])
-        return x, hist, (), self._predict(x, hist, h)
+        path = self._start_path(start, ORDER - 1, h)
+        hist = tuple(self._deriv(x, uj) for (x, _), uj in zip(reversed(path), reversed(start)))
+        x, lo = path[-1]
+        return x, lo, hist, (), self._predict(x, lo, hist, h)
 
     def _pece(self, u):
         """Adams–Bashforth–Moulton PECE: correct the interval ending at the current
         sample (E on the prediction, C), re-evaluate (E) and predict the next (P)."""
         h, hist = self._h, self._hist
-        f_pred = np.array(self._deriv(self._report, u))
-        x = self._x + (h * _AM[0]) * f_pred + (h * _AM[1:]) @ hist[:-1]
-        hist = np.concatenate((np.array([self._deriv(x.tolist(), u)]), hist[:-1]))
-        return x, hist, (), self._predict(x, hist, h)
+        f_pred = self._deriv(self._report, u)
+        x, lo = _accumulate(self._x, self._lo,
+                            _weighted([h * w for w in AM_WEIGHTS], (f_pred, *hist[:-1])))
+        hist = (self._deriv(x, u), *hist[:-1])
+        return x, lo, hist, (), self._predict(x, lo, hist, h)
 
     @staticmethod
-    def _predict(x, hist, h):
-        return (x + (h * _AB) @ hist).tolist()
+    def _predict(x, lo, hist, h):
+        """Adams–Bashforth prediction to the next sample: reported, never committed."""
+        increment = _weighted([h * w for w in AB_WEIGHTS], hist)
+        return tuple(a + (d + c) for a, c, d in zip(x, lo, increment))
 
     # ---------------------------------------------------------------- outputs
     def outputs(self):

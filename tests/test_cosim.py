@@ -228,15 +228,18 @@ def _peak_traced(sc, path):
 
 
 def test_memory_is_flat_in_duration(tmp_path):
-    """Peak traced memory of an 8x longer run grows by far less than what keeping the
+    """Peak traced memory of a 2x longer run grows by far less than what keeping the
     extra steps would cost (19 + 19 floats a step). Small look-ahead chunks, so that
-    both runs replace them many times; a warm-up run first (first-call caches)."""
+    both runs replace them many times; a warm-up run first (first-call caches). The
+    short run is 2400 steps: CPython's free list of 16-tuples (the navigator's state
+    rows; gc.collect() empties it) keeps up to 2000 of them, ~330 kB, and is full by
+    then, so what is compared is the growth past it."""
     sc = load("stationary").with_run(step=0.2, record_interval=0.2)
     _peak_traced(sc.with_run(duration=10.0), tmp_path / "w")
-    short = _peak_traced(sc.with_run(duration=60.0), tmp_path / "a")     # 300 steps
-    long_ = _peak_traced(sc.with_run(duration=480.0), tmp_path / "b")    # 2400 steps
-    kept = 2100 * 2 * len(OUTPUT_NAMES) * 8                               # 638 kB
-    assert long_ - short < kept / 5, (short, long_)     # measured: ~50 kB of cyclic garbage
+    short = _peak_traced(sc.with_run(duration=480.0), tmp_path / "a")    # 2400 steps
+    long_ = _peak_traced(sc.with_run(duration=960.0), tmp_path / "b")    # 4800 steps
+    kept = 2400 * 2 * len(OUTPUT_NAMES) * 8                               # 730 kB
+    assert long_ - short < kept / 5, (short, long_)     # measured: 44 kB
 
 
 # --------------------------------------------------------------------------- through the FMUs

@@ -4,6 +4,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import warnings
 import zipfile
 
 import numpy as np
@@ -118,7 +119,7 @@ def _rewrite(fmu, edits):
 
 
 _HOST = textwrap.dedent("""
-    import json, sys
+    import json, os, sys
     from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
     from fmpy.fmi2 import (FMU2Slave, calloc, free, fmi2CallbackFunctions,
@@ -133,36 +134,52 @@ _HOST = textwrap.dedent("""
     fmus, out = [], {}
     for path, name in zip(sys.argv[1::2], sys.argv[2::2]):
         md = read_model_description(path)
-        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), instanceName=name,
-                      modelIdentifier=md.coSimulation.modelIdentifier)
+        f = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, unzipdir=os.path.abspath(name)),
+                      instanceName=name, modelIdentifier=md.coSimulation.modelIdentifier)
         f.instantiate(callbacks=cb, loggingOn=True)
         f.setupExperiment(startTime=0.0)
         f.enterInitializationMode()
         f.exitInitializationMode()
-        fmus.append((name, f, {v.name: v.valueReference for v in md.modelVariables}))
+        fmus.append((name, f))
     out["ggins_file"] = sys.modules["ggins"].__file__
     steps = {}
-    for name, f, vr in fmus:
+    for name, f in fmus:
         try:
             for k in range(5):
                 f.doStep(k * 0.01, 0.01)
             steps[name] = "ok"
         except FMICallException as exc:
             steps[name] = exc.status
+    for name, f in fmus:   # a host must terminate and free its instances
+        f.terminate()
+        f.freeInstance()
     out["steps"], out["log"] = steps, log
-    print(json.dumps(out))
+    print("RESULT " + json.dumps(out), flush=True)
 """)
+
+#: pythonfmu 0.7.0 can abort a Python process at exit, after every instance was freed
+#: (numpy's bundled libgfortran finalisation: "corrupted double-linked list"; upstream
+#: pythonfmu #202, #206, #228). It is not ours, and it comes after the results.
+PYTHONFMU_EXIT_ABORT = "pythonfmu's exit abort (upstream pythonfmu #202, #206, #228)"
 
 
 def _run_host(tmp_path, *fmus_and_names):
+    """Run _HOST in a fresh process; its results are the RESULT line it prints. An exit
+    by signal after that line is pythonfmu's exit abort: reported as a warning, not
+    a failure. Anything else (no results, an exception) fails the test."""
     script = tmp_path / "host.py"
     script.write_text(_HOST)
     r = subprocess.run([sys.executable, str(script), *map(str, fmus_and_names)],
                        capture_output=True, text=True, timeout=120, cwd=tmp_path,
                        env={k: v for k, v in __import__("os").environ.items()
                             if k != "PYTHONPATH"})
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    results = [line for line in r.stdout.splitlines() if line.startswith("RESULT ")]
+    assert results, f"the host printed no results (exit {r.returncode}):\n{r.stderr}"
+    if r.returncode != 0:
+        assert r.returncode < 0, f"the host failed (exit {r.returncode}):\n{r.stderr}"
+        warnings.warn(f"host killed by signal {-r.returncode} after printing its results: "
+                      f"{PYTHONFMU_EXIT_ABORT}; stderr: {r.stderr.strip()[-200:]}")
+    return json.loads(results[-1][len("RESULT "):])
 
 
 def test_both_fmus_run_in_one_process_on_their_bundled_ggins(built_fmus, tmp_path):
