@@ -24,7 +24,6 @@ any exception is logged with its message, never raised into pythonfmu. The
 lifecycle is ggins.fmuslave.GGSlave's; this script declares the variables and
 drives the navigator.
 """
-import copy
 import math
 
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
@@ -167,16 +166,44 @@ class GGNavigator(GGSlave):
         self._h = step_size
         return True
 
-    def _snapshot(self):
-        return {"h": self._h,
-                "nav": copy.deepcopy(self._nav.get_state()) if self._nav else None}
+    # The navigator's part of the FMU state (docs/fmu_state.md): ggins.navigator.NavigatorState
+    # as numbers; all fields empty when no navigator was built.
+    STATE_FIELDS = [] if fmuslave is None else [
+        fmuslave.Field("k", "i", fmuslave.counts(0, 1)),
+        fmuslave.Field("h", "f", fmuslave.counts(0, 1)),
+        fmuslave.Field("x", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("lo", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("hist", "f", fmuslave.counts(0, 6 * 16)),
+        fmuslave.Field("start", "f", range(0, 6 * 12, 12)),
+        fmuslave.Field("report", "f", fmuslave.counts(0, 16)),
+    ]
 
-    def _restore(self, state):
-        nav = self._nav
-        if state["nav"] is not None:
-            if nav is None:   # restoring into a fresh instance: rebuild, then overwrite
-                nav = _navigator(self._params(state["v"]))
-            nav.set_state(copy.deepcopy(state["nav"]))
-        else:
+    def _snapshot(self):
+        if self._nav is None:
+            return [(f.name, f.kind, ()) for f in self.STATE_FIELDS]
+        k, h, x, lo, hist, start, report = self._nav.get_state()
+        flat = lambda rows: [c for r in rows or () for c in r]  # noqa: E731
+        return [("k", "i", [k]), ("h", "f", [] if h is None else [h]), ("x", "f", x or ()),
+                ("lo", "f", lo or ()), ("hist", "f", flat(hist)), ("start", "f", flat(start)),
+                ("report", "f", report)]
+
+    def _restore(self, f):
+        from ggins.navigator import NavigatorState
+        if not f["k"]:
+            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "report")):
+                raise ValueError("navigator fields without a sample count k")
             nav = None
-        self._nav, self._h = nav, state["h"]
+        else:
+            rows = lambda v, n: tuple(v[i:i + n] for i in range(0, len(v), n)) or None  # noqa: E731
+            state = NavigatorState(f["k"][0], f["h"][0] if f["h"] else None, f["x"] or None,
+                                   f["lo"] or None, rows(f["hist"], 16), rows(f["start"], 12) or (),
+                                   f["report"]).check()
+            nav = _navigator(self._params(f["values"]))   # the state's own parameters
+            nav.set_state(state)
+            o = self._out0
+            if list(nav.outputs()) != list(f["values"][o:o + self._nout]):
+                raise ValueError("its outputs are not those of its navigator state")
+
+        def apply():
+            self._nav, self._h = nav, None if nav is None else nav.get_state().h
+        return apply

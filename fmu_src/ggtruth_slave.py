@@ -125,13 +125,21 @@ class GGTruth(GGSlave):
         if not name:
             raise sc.ScenarioError("parameter scenario is empty (expected a shipped "
                                    "scenario name or a TOML file path)")
-        key = name[:-5] if name.endswith(".toml") else name
+        own = self._shipped(name)
+        if own is not None:
+            with open(own, encoding="utf-8") as f:
+                return sc.loads(f.read(), source=os.path.basename(own), name=name.removesuffix(".toml"))
+        return sc.load(name)
+
+    def _shipped(self, name):
+        """Path of this FMU's copy of scenario ``name`` when it is a shipped name (and
+        no file of that name is in the working folder), else None."""
+        key = name.removesuffix(".toml")
         own = os.path.join(str(self.resources), "ggins", "scenarios", key + ".toml")
         if os.sep not in name and "/" not in name and os.path.isfile(own) \
                 and not os.path.isfile(name):
-            with open(own, encoding="utf-8") as f:
-                return sc.loads(f.read(), source=key + ".toml", name=key)
-        return sc.load(name)
+            return own
+        return None
 
     def _truth(self):
         """(Truth, dt) for the parameters, or raise ValueError with a clear message."""
@@ -203,19 +211,51 @@ class GGTruth(GGSlave):
             raise
         return True
 
-    def _snapshot(self):
-        st = self._stream
-        return {"k": self._k, "dt": self._dt, "seed": self.seed, "scenario": self.scenario,
-                # chunks are replaced, never written in place: references suffice
-                "stream": None if st is None else (st.truth, st.t0, st.h, st.chunk),
-                "cache": None if st is None else (st._start, st._readings, st._states)}
+    # The truth's part of the FMU state (docs/fmu_state.md): every sample is a pure
+    # function of its index and the parameters, so the index is all it needs.
+    STATE_FIELDS = [] if fmuslave is None else [
+        fmuslave.Field("k", "i", fmuslave.counts(1)),
+        fmuslave.Field("dt", "f", fmuslave.counts(0, 1)),
+        fmuslave.Field("seed", "i", fmuslave.counts(1)),
+        fmuslave.Field("scenario", "s", range(fmuslave.fmustate.MAX_TEXT + 1)),
+    ]
 
-    def _restore(self, state):
+    def _snapshot(self):
+        return [("k", "i", [self._k]), ("dt", "f", [] if self._stream is None else [self._dt]),
+                ("seed", "i", [self.seed]), ("scenario", "s", self.scenario)]
+
+    def _restore(self, f):
         from ggins.truth import TruthStream
+        (k,), (seed,), name = f["k"], f["seed"], f["scenario"]
+        if not 0 <= k < 2**53:
+            raise ValueError(f"sample index k = {k} out of range")
+        if name != self.scenario and self._shipped(name.strip()) is None:
+            raise ValueError(f"scenario {name!r} is neither this instance's scenario "
+                             f"parameter ({self.scenario!r}) nor a shipped scenario; set the "
+                             "parameter before restoring")
         stream = None
-        if state["stream"] is not None:
-            stream = TruthStream(*state["stream"])
-            stream._start, stream._readings, stream._states = state["cache"]
-        self._stream = stream
-        self._k, self._dt = state["k"], state["dt"]
-        self.seed, self.scenario = state["seed"], state["scenario"]
+        if f["dt"]:
+            key = (tuple(f["values"][i] for i in self._par), seed, name, f["t0"][0])
+            st = self._stream
+            if st is not None and key == self._key():
+                stream = st                # same parameters: the same samples
+            else:
+                kept = self._rt.v[:], self.seed, self.scenario
+                try:                       # build from the state's own parameters
+                    self._rt.v[:], self.seed, self.scenario = f["values"], seed, name
+                    truth, dt = self._truth()
+                finally:
+                    self._rt.v[:], self.seed, self.scenario = kept
+                if dt != f["dt"][0]:
+                    raise ValueError(f"sample interval {f['dt'][0]!r} s does not follow from "
+                                     f"the state's parameters ({dt!r} s)")
+                stream = TruthStream(truth, f["t0"][0], dt)
+            readings, state = stream.at(k)
+            if [*readings.tolist(), *state.tolist()] != [
+                    *f["values"][self._ro:self._ro + self._nro], *f["values"][self._so:self._so + self._nso]]:
+                raise ValueError(f"its outputs are not those of sample {k}")
+
+        def apply():
+            self._stream, self._k, self._dt = stream, k, f["dt"][0] if f["dt"] else None
+            self.seed, self.scenario = seed, name
+        return apply

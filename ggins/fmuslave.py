@@ -14,16 +14,16 @@
 - ``finish_model_description``: units, exact start values and InitialUnknowns
   that pythonfmu does not write (needed for ``fmpy validate``).
 - ``check_build``: refuses a ``ggins`` imported by another FMU of another build.
-- ``state_to_bytes`` / ``state_from_bytes``: FMU state serialisation.
+- FMU state: get/set and serialize/deserialize share one form, the data-only
+  blob of ``ggins.fmustate`` (``docs/fmu_state.md``), so every restore, a
+  rollback included, is checked in full before it touches the instance.
 
 Physics stays in the other ggins modules; the slaves only move values.
 """
 from __future__ import annotations
 
-import io
 import json
 import math
-import pickle
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement
 
@@ -31,7 +31,12 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
+from . import fmustate
 from .fmubuild import DEFAULT_EXPERIMENT, UNITS, imported_build_id
+from .fmustate import Field, StateFormatError, counts
+
+#: Lifecycle modes a state may hold ("exiting" is transient inside one call).
+MODES = ("instantiated", "initialising", "initialised", "refused", "terminated")
 
 
 def finish_model_description(root: Element, units: dict[str, str],
@@ -77,51 +82,6 @@ def finish_model_description(root: Element, units: dict[str, str],
         for u in outputs:
             SubElement(iu, "Unknown", index=u.get("index"))
     return root
-
-
-class _StateUnpickler(pickle.Unpickler):
-    """Unpickler for FMU state blobs: builtin containers, numpy arrays, ggins classes.
-
-    Nothing else may be named in a blob, and from ggins only classes (the
-    dataclasses of the truth model), so a blob cannot call arbitrary functions.
-    """
-
-    _ALLOWED = {
-        "builtins": {"list", "dict", "tuple", "set", "frozenset", "float", "int", "complex",
-                     "bool", "str", "bytes", "bytearray", "slice", "range"},
-        "collections": {"OrderedDict"},
-        "numpy": {"ndarray", "dtype"},
-        "numpy.core.multiarray": {"_reconstruct", "scalar"},
-        "numpy._core.multiarray": {"_reconstruct", "scalar"},
-    }
-
-    def find_class(self, module, name):
-        if name in self._ALLOWED.get(module, ()):
-            return super().find_class(module, name)
-        if module == "ggins" or module.startswith("ggins."):
-            obj = super().find_class(module, name)
-            if isinstance(obj, type):
-                return obj
-        raise pickle.UnpicklingError(f"FMU state may not contain {module}.{name}")
-
-
-_STATE_MAGIC = b"GGINS-FMUSTATE-1\n"
-
-
-def state_to_bytes(state) -> bytes:
-    """Serialise an FMU state (a picklable object) behind a magic header."""
-    return _STATE_MAGIC + pickle.dumps(state, protocol=4)
-
-
-def state_from_bytes(blob: bytes):
-    """Inverse of state_to_bytes; raises ValueError if the bytes are not one."""
-    blob = bytes(blob)
-    if not blob.startswith(_STATE_MAGIC):
-        raise ValueError("not a serialised ggins FMU state")
-    try:
-        return _StateUnpickler(io.BytesIO(blob[len(_STATE_MAGIC):])).load()
-    except Exception as exc:
-        raise ValueError(f"corrupt serialised FMU state: {exc}") from None
 
 
 def all_finite(values) -> bool:
@@ -274,9 +234,9 @@ class GGSlave(Fmi2Slave):
     skipped-step message) and implements the hooks ``_specs(info)`` (its Reals),
     ``_attach(info)`` (indices, non-Real parameters), ``_build()`` (model from
     the parameters, outputs at t0; returns the refusal message or None),
-    ``_advance(t, h)`` (one doStep once running), ``_snapshot()`` /
-    ``_restore(state)`` (its part of the FMU state) and, when the model depends
-    on more than the Reals, ``_key()``.
+    ``_advance(t, h)`` (one doStep once running), ``STATE_FIELDS`` /
+    ``_snapshot()`` / ``_restore(fields)`` (its part of the FMU state) and, when the
+    model depends on more than the Reals, ``_key()``.
     Modes: instantiated -> initialising -> initialised | refused | terminated.
     """
 
@@ -322,11 +282,16 @@ class GGSlave(Fmi2Slave):
     def _advance(self, current_time, step_size) -> bool:
         raise NotImplementedError
 
-    def _snapshot(self) -> dict:
-        return {}
+    STATE_FIELDS: list = []   # schema of the slave's own state fields (ggins.fmustate.Field)
 
-    def _restore(self, state) -> None:
-        pass
+    def _snapshot(self) -> list:
+        """The slave's own state fields: [(name, kind, value)] in STATE_FIELDS order."""
+        return []
+
+    def _restore(self, fields: dict):
+        """Check the slave's own decoded fields (raise ValueError saying what is wrong)
+        and return a function that applies them; nothing is changed before it runs."""
+        return lambda: None
 
     # -- model description -----------------------------------------------------
     def to_xml(self, model_options=dict()):
@@ -517,49 +482,60 @@ class GGSlave(Fmi2Slave):
     def set_string(self, vrs, values):
         self._set_other("String", vrs, values)
 
-    # -- FMU state: the WHOLE internal state, so a rollback continues bit-identically
+    # -- FMU state: the WHOLE internal state, so a rollback continues bit-identically.
+    # pythonfmu holds what _get_fmu_state returns and (de)serializes it with the static
+    # hooks below; here that object is already the checked, data-only blob.
+    def _state_schema(self) -> list:
+        n = self._rt.n
+        return [Field("mode", "s", range(0, 17)), Field("refusal", "s", range(fmustate.MAX_TEXT + 1)),
+                Field("t0", "f", counts(1)), Field("values", "f", counts(n), finite=False),
+                Field("writable", "i", counts(n)), *self.STATE_FIELDS]
+
     def _get_fmu_state(self):
         try:
+            if self._rt is None:
+                raise RuntimeError(f"instance refused at instantiation ({self._refusal})")
             rt = self._rt
-            return {"model": self.MODEL, "build_id": self._build_id,
-                    "mode": self._mode, "refusal": self._refusal, "t0": self._t0,
-                    "v": list(rt.v) if rt else None,
-                    "writable": list(rt.writable) if rt else None, **self._snapshot()}
+            return fmustate.encode(self.MODEL, self._build_id, [
+                ("mode", "s", self._mode), ("refusal", "s", self._refusal or ""),
+                ("t0", "f", [self._t0]), ("values", "f", rt.v),
+                ("writable", "i", [int(w) for w in rt.writable]), *self._snapshot()])
         except Exception as exc:  # noqa: BLE001
             self._log(f"getFMUstate: {type(exc).__name__}: {exc}", "error")
-            return {"invalid": f"getFMUstate failed: {exc}"}
+            return b""     # an empty blob: refused if it is ever set
 
-    def _set_fmu_state(self, state):
+    def _set_fmu_state(self, blob):
         try:
-            if not isinstance(state, dict) or "invalid" in state:
-                why = state.get("invalid") if isinstance(state, dict) else repr(type(state))
-                self._log(f"setFMUstate: unusable state ({why}); state unchanged", "error")
-                return
-            if state.get("model") != self.MODEL or state.get("build_id") != self._build_id:
-                self._log(f"setFMUstate: state of {state.get('model')} build "
-                          f"{state.get('build_id')} cannot be restored into {self.MODEL} build "
-                          f"{self._build_id}; state unchanged", "error")
-                return
             if self._rt is None:
                 self._log("setFMUstate: instance refused earlier; state unchanged", "error")
                 return
-            self._restore(state)
-            self._rt.v[:] = state["v"]
-            self._rt.writable[:] = state["writable"]
-            self._mode, self._refusal, self._t0 = state["mode"], state["refusal"], state["t0"]
+            f = fmustate.decode(blob, self.MODEL, self._build_id, self._state_schema())
+            if f["mode"] not in MODES:
+                raise StateFormatError(f"unknown mode {f['mode']!r}")
+            if not set(f["writable"]) <= {0, 1}:
+                raise StateFormatError("writable flags other than 0 and 1")
+            rt = self._rt
+            if not all_finite([x for x, c in zip(f["values"], rt.causality) if c == "output"]):
+                raise StateFormatError("a non-finite output value")
+            apply = self._restore(f)
+        except ValueError as exc:          # StateFormatError too
+            self._log(f"setFMUstate: unusable state ({exc}); state unchanged", "error")
+            return
         except Exception as exc:  # noqa: BLE001
-            self._log(f"setFMUstate: {type(exc).__name__}: {exc}", "error")
+            self._log(f"setFMUstate: {type(exc).__name__}: {exc}; state unchanged", "error")
+            return
+        apply()
+        self._rt.v[:] = f["values"]
+        self._rt.writable[:] = [bool(w) for w in f["writable"]]
+        self._mode, self._refusal, self._t0 = f["mode"], f["refusal"] or None, f["t0"][0]
 
     @staticmethod
     def _fmu_state_to_bytes(state):
-        try:
-            return state_to_bytes(state)
-        except Exception:  # noqa: BLE001 (static: cannot log; an empty blob is refused on restore)
-            return b""
+        return bytes(state) if isinstance(state, (bytes, bytearray)) else b""
 
     @staticmethod
     def _fmu_state_from_bytes(blob):
-        try:
-            return state_from_bytes(blob)
-        except Exception as exc:  # noqa: BLE001
-            return {"invalid": f"{type(exc).__name__}: {exc}"}
+        try:   # checked when it is set, where the instance can log why it is refused
+            return bytes(blob)
+        except Exception:  # noqa: BLE001
+            return b""

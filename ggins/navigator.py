@@ -107,6 +107,29 @@ class NavigatorState(NamedTuple):
     start: tuple
     report: tuple
 
+    def check(self):
+        """Raise ValueError unless this is a state some run can be in (shapes, phase,
+        finiteness); for a state that comes from outside, e.g. a serialized FMU state."""
+        k, h, x, lo, hist, start, report = self
+        rows = lambda v, n: all(len(r) == n for r in v)  # noqa: E731
+        numbers = [*(x or ()), *(lo or ()), *report, *(c for r in (*(hist or ()), *start) for c in r)]
+        if not (isinstance(k, int) and k >= 0):
+            raise ValueError(f"sample count k = {k!r} must be an integer >= 0")
+        if (h is None) != (k == 0) or (h is not None and not (math.isfinite(h) and h > 0)):
+            raise ValueError(f"step h = {h!r} with k = {k}: h > 0 exactly when k > 0")
+        committed = k >= ORDER
+        if any((v is None) == committed for v in (x, lo, hist)):
+            raise ValueError(f"k = {k}: the committed state, its compensation and the "
+                             f"history exist exactly from sample {ORDER} on")
+        if committed and not (len(x) == len(lo) == STATE_SIZE and len(hist) == ORDER
+                              and rows(hist, STATE_SIZE)):
+            raise ValueError("committed state or history of the wrong shape")
+        if len(start) != (0 if committed else k) or not rows(start, DECODED_SIZE):
+            raise ValueError(f"k = {k} with {len(start)} start-up samples")
+        if len(report) != STATE_SIZE or not _finite(numbers):
+            raise ValueError("report of the wrong shape, or a non-finite number")
+        return self
+
 
 def _finite(values):
     """True when every value is finite."""

@@ -150,7 +150,7 @@ def test_any_value_reference_is_survived_and_logged(nav_host, truth_host, vrs, v
 
 @FUZZ
 @given(blob=st.one_of(st.binary(max_size=64),
-                      st.binary(max_size=64).map(lambda b: b"GGINS-FMUSTATE-1\n" + b)))
+                      st.binary(max_size=64).map(lambda b: b"GGINSFMU\x01\0\0\0" + b)))
 def test_random_serialised_states_are_refused_and_logged(nav_host, truth_host, blob):
     for host in (nav_host, truth_host):
         _fresh(host)
