@@ -1,0 +1,98 @@
+"""The navigator's error model (ggins.error_model) against the nonlinear navigator.
+
+Two navigators are driven by the same readings, one started off by a known error and
+fed readings with a bias; their difference must follow the linear model's transition
+matrix. This checks F, the bias columns and the attitude-error mapping at once,
+against an independent truth (the nonlinear equations themselves).
+"""
+import numpy as np
+import pytest
+
+from ggins import error_model as em
+from ggins.navigator import Navigator
+from ggins.rotation import quat_multiply, skew
+from ggins.scenario import load
+
+H = 0.01
+
+
+@pytest.fixture(scope="module")
+def flight():
+    truth = load("flight").truth(H)
+    readings, states = truth.sample(np.arange(6001) * H)
+    return truth, readings, states
+
+
+def _navigator(truth, s0, e=np.zeros(15)):
+    """Navigator started at the true state s0 plus the error e (15,)."""
+    q = s0[12:16] + 0.5 * quat_multiply(np.r_[0.0, e[em.PHI]], s0[12:16])
+    return Navigator(truth.gradiometer.L, truth.field.omega_e, s0[0:3] + e[em.DR],
+                     s0[3:6] + e[em.DV], s0[6:9] + e[em.DG], s0[9:12] + e[em.DW],
+                     q / np.linalg.norm(q))
+
+
+def _error(ref, other):
+    """other − ref (15,) in error coordinates, the attitude exactly: exp(φ/2) = q ⊗ q_ref*."""
+    a, b = np.array(ref.get_state().report), np.array(other.get_state().report)
+    e = np.zeros(15)
+    e[em.DW], e[em.DR], e[em.DV], e[em.DG] = b[0:3] - a[0:3], b[7:10] - a[7:10], \
+        b[10:13] - a[10:13], b[13:16] - a[13:16]
+    qa, qb = a[3:7] / np.linalg.norm(a[3:7]), b[3:7] / np.linalg.norm(b[3:7])
+    d = quat_multiply(qb, qa * [1, -1, -1, -1])
+    e[em.PHI] = 2.0 * d[1:] * np.sign(d[0])
+    return e
+
+
+def test_the_attitude_error_obeys_its_closed_form(flight):
+    """φ̇ = C_eb δω_b − ω_e × φ: exactly what the mapped Jacobian must give."""
+    truth, readings, states = flight
+    nav = _navigator(truth, states[0])
+    for k in range(700):
+        nav.step(readings[k].tolist(), H)
+    x = nav.get_state().report
+    F, _ = em.system(nav, x, nav._decode(readings[700].tolist()))
+    np.testing.assert_allclose(F[em.PHI, em.DW], em.dcm(x[3:7]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(F[em.PHI, em.PHI], -skew([0, 0, truth.field.omega_e]),
+                               rtol=0, atol=1e-17)
+    assert not F[em.N_NAV:].any()                  # constant biases
+
+
+def test_the_linear_model_follows_the_nonlinear_navigator_for_60_s(flight):
+    truth, readings, states = flight
+    e0 = np.zeros(em.N)
+    e0[em.DR], e0[em.DV], e0[em.DG] = [1.0, -2.0, 0.5], [0.01, 0.02, -0.01], [1e-6, -2e-6, 1e-6]
+    e0[em.PHI], e0[em.DW] = [2e-6, -1e-6, 3e-6], [1e-8, -2e-8, 1e-8]
+    bias = np.random.default_rng(1).normal(0.0, 1e-9, 18)      # [m/s²] on the readings
+    ref, off = _navigator(truth, states[0]), _navigator(truth, states[0], e0[:15])
+    e0[em.N_NAV:] = em.decoding_matrix(ref) @ bias
+    plain, biased = readings.tolist(), (readings + bias).tolist()
+    phi, every = np.eye(em.N), 10                    # F held over 0.1 s
+    for k in range(6000):
+        if k % every == 0:
+            F, B = em.system(ref, ref.get_state().report, ref._decode(plain[k]))
+            phi = em.discretise(F, B, np.zeros((12, 12)), every * H)[0] @ phi
+        ref.step(plain[k], H)
+        off.step(biased[k], H)
+    linear, actual = (phi @ e0)[:15], _error(ref, off)
+    rel = {name: np.linalg.norm(linear[s] - actual[s]) / np.linalg.norm(actual[s])
+           for name, s in (("r", em.DR), ("v", em.DV), ("g", em.DG), ("att", em.PHI),
+                           ("w", em.DW))}
+    # measured: r 4.5e-5, v 1.3e-4, g 1.0e-3, att 3.8e-4, w 1.0e-7 (second-order terms
+    # of a 2 m, 2e-2 m/s, 3e-6 rad error, and F held over 0.1 s)
+    bounds = {"r": 3e-4, "v": 1e-3, "g": 5e-3, "att": 2e-3, "w": 1e-6}
+    assert all(rel[c] < bounds[c] for c in bounds), rel
+    assert np.linalg.norm(actual[em.DR]) > 1.0      # the error is there to be followed
+
+
+def test_discretisation_matches_the_exponential_and_the_noise_integral():
+    """Φ = exp(F dt), and Q_d = ∫ Φ(s) B Q Bᵀ Φ(s)ᵀ ds, for a 2-state oscillator."""
+    w = 2.0
+    F, B, Q = np.array([[0.0, 1.0], [-w * w, 0.0]]), np.array([[0.0], [1.0]]), np.array([[3.0]])
+    dt = 0.7
+    phi, Qd = em.discretise(F, B, Q, dt)
+    c, s = np.cos(w * dt), np.sin(w * dt)
+    np.testing.assert_allclose(phi, [[c, s / w], [-w * s, c]], rtol=0, atol=1e-13)
+    t = np.linspace(0.0, dt, 20001)
+    g = np.stack([np.sin(w * t) / w, np.cos(w * t)])            # Φ(s) B
+    integrand = 3.0 * np.einsum("it,jt->ijt", g, g)
+    np.testing.assert_allclose(Qd, np.trapezoid(integrand, t, axis=-1), rtol=1e-7)
