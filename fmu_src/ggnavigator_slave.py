@@ -176,28 +176,29 @@ class GGNavigator(GGSlave):
         fmuslave.Field("hist", "f", fmuslave.counts(0, 6 * 16)),
         fmuslave.Field("start", "f", range(0, 6 * 12, 12)),
         fmuslave.Field("report", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("u", "f", fmuslave.counts(0, 12)),
     ]
 
     def _snapshot(self):
         if self._nav is None:
             return [(f.name, f.kind, ()) for f in self.STATE_FIELDS]
-        k, h, x, lo, hist, start, report = self._nav.get_state()
+        k, h, x, lo, hist, start, report, u = self._nav.get_state()
         flat = lambda rows: [c for r in rows or () for c in r]  # noqa: E731
         return [("k", "i", [k]), ("h", "f", [] if h is None else [h]), ("x", "f", x or ()),
                 ("lo", "f", lo or ()), ("hist", "f", flat(hist)), ("start", "f", flat(start)),
-                ("report", "f", report)]
+                ("report", "f", report), ("u", "f", u or ())]
 
     def _restore(self, f):
         from ggins.navigator import NavigatorState
         if not f["k"]:
-            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "report")):
+            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "report", "u")):
                 raise ValueError("navigator fields without a sample count k")
             nav = None
         else:
             rows = lambda v, n: tuple(v[i:i + n] for i in range(0, len(v), n)) or None  # noqa: E731
             state = NavigatorState(f["k"][0], f["h"][0] if f["h"] else None, f["x"] or None,
                                    f["lo"] or None, rows(f["hist"], 16), rows(f["start"], 12) or (),
-                                   f["report"]).check()
+                                   f["report"], f["u"] or None).check()
             nav = _navigator(self._params(f["values"]))   # the state's own parameters
             nav.set_state(state)
             o = self._out0

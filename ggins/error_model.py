@@ -1,9 +1,7 @@
 """The navigator's error model, in the coordinates an error-state filter estimates.
 
 It is the complete linearisation of the navigator's own equations (``Navigator._deriv``,
-the paper's eqs. 3, 4, 5, 7, 12 on E axes), taken by complex-step differentiation (exact
-to rounding: the right-hand side is rational, and no difference of nearby values is
-formed), then mapped from the navigator's 16 coordinates to the error state below.
+the paper's eqs. 3, 4, 5, 7, 12 on E axes; ``Navigator.jacobians``), mapped from the navigator's 16 coordinates to the error state below.
 Nothing is dropped and nothing is written twice: the equations have one home, the
 navigator.
 
@@ -37,31 +35,6 @@ N_NAV, N = 15, 27
 _W, _Q, _R, _V, _G = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16)
 # The decoded sample: f_O (3), S (6), ω̇ (3).
 _F, _S, _A = slice(0, 3), slice(3, 9), slice(9, 12)
-
-_H_CS = 1e-30  # complex step; any tiny value works since nothing is subtracted
-
-
-def navigator_jacobians(nav: Navigator, x, u):
-    """J_x (16, 16) = ∂ẋ/∂x and J_u (16, 12) = ∂ẋ/∂u of the navigator's equations at the
-    state x (16,) and decoded sample u (12,), by complex step."""
-    x, u = [complex(c) for c in x], [complex(c) for c in u]
-    jx, ju = np.empty((STATE_SIZE, STATE_SIZE)), np.empty((STATE_SIZE, DECODED_SIZE))
-    for j in range(STATE_SIZE):
-        xj = list(x)
-        xj[j] += 1j * _H_CS
-        jx[:, j] = [d.imag / _H_CS for d in nav._deriv(xj, u)]
-    for j in range(DECODED_SIZE):
-        uj = list(u)
-        uj[j] += 1j * _H_CS
-        ju[:, j] = [d.imag / _H_CS for d in nav._deriv(x, uj)]
-    return jx, ju
-
-
-def _quat_left(p):
-    """Matrix of p ⊗ · (4, 4) for a quaternion p (4,), scalar first."""
-    w, x, y, z = p
-    return np.array([[w, -x, -y, -z], [x, w, -z, y], [y, z, w, -x], [z, -y, x, w]])
-
 
 def _quat_right(q):
     """Matrix of · ⊗ q (4, 4)."""
@@ -97,7 +70,7 @@ def dcm(q_eb):
 def system(nav: Navigator, x, u):
     """(F (27, 27), B (27, 12)) of δė = F δe + B n at the navigator state x (16,) driven
     by the decoded sample u (12,); see the module docstring."""
-    jx, ju = navigator_jacobians(nav, x, u)
+    jx, ju = nav.jacobians(x, u)
     T, Tinv = coordinates(x[_Q])
     F = np.zeros((N, N))
     F[:N_NAV, :N_NAV] = Tinv @ jx @ T

@@ -39,6 +39,8 @@ import math
 from fractions import Fraction
 from typing import NamedTuple
 
+import numpy as np
+
 from . import INPUT_NAMES
 from .earth import ecef_to_geodetic_scalar
 
@@ -97,7 +99,8 @@ class NavigatorState(NamedTuple):
     compensated update carries (None before the multistep starts); hist: ORDER
     derivative rows of 16, newest first (None likewise); start: the decoded
     start-up samples (12 floats each, fewer than ORDER); report: the state
-    reported at the current time (16 floats).
+    reported at the current time (16 floats); u: the decoded sample of the newest
+    step (12 floats; None before the first), at which ``correct`` linearises.
     """
     k: int
     h: float | None
@@ -106,13 +109,15 @@ class NavigatorState(NamedTuple):
     hist: tuple | None
     start: tuple
     report: tuple
+    u: tuple | None = None
 
     def check(self):
         """Raise ValueError unless this is a state some run can be in (shapes, phase,
         finiteness); for a state that comes from outside, e.g. a serialized FMU state."""
-        k, h, x, lo, hist, start, report = self
+        k, h, x, lo, hist, start, report, u = self
         rows = lambda v, n: all(len(r) == n for r in v)  # noqa: E731
-        numbers = [*(x or ()), *(lo or ()), *report, *(c for r in (*(hist or ()), *start) for c in r)]
+        numbers = [*(x or ()), *(lo or ()), *report, *(u or ()),
+                   *(c for r in (*(hist or ()), *start) for c in r)]
         if not (isinstance(k, int) and k >= 0):
             raise ValueError(f"sample count k = {k!r} must be an integer >= 0")
         if (h is None) != (k == 0) or (h is not None and not (math.isfinite(h) and h > 0)):
@@ -126,6 +131,8 @@ class NavigatorState(NamedTuple):
             raise ValueError("committed state or history of the wrong shape")
         if len(start) != (0 if committed else k) or not rows(start, DECODED_SIZE):
             raise ValueError(f"k = {k} with {len(start)} start-up samples")
+        if (u is None) != (k == 0) or (u is not None and len(u) != DECODED_SIZE):
+            raise ValueError(f"k = {k}: the newest decoded sample exists exactly when k > 0")
         if len(report) != STATE_SIZE or not _finite(numbers):
             raise ValueError("report of the wrong shape, or a non-finite number")
         return self
@@ -176,16 +183,55 @@ class Navigator:
         self._hist = None        # derivatives (ORDER tuples of 16) at the newest samples, newest first
         self._start = ()         # decoded samples of the start-up phase (the first ORDER)
         self._report = self._x0  # state reported at the current time (16-tuple)
+        self._u = None           # decoded sample of the newest step (12-tuple)
 
     def get_state(self):
         """A NavigatorState snapshot of the whole internal state (immutable tuples)."""
         return NavigatorState(self._k, self._h, self._x, self._lo, self._hist, self._start,
-                              self._report)
+                              self._report, self._u)
 
     def set_state(self, state):
         """Restore a NavigatorState from get_state(); continuing is then bit-identical."""
         (self._k, self._h, self._x, self._lo, self._hist, self._start,
-         self._report) = NavigatorState(*state)
+         self._report, self._u) = NavigatorState(*state)
+
+    def correct(self, dx):
+        """Add dx (16,) to the state at the current time (a closed-loop reset by a
+        filter), keeping the multistep consistent with it: every stored derivative
+        moves by J dx and the committed state, one step back, by dx − h J dx, with
+        J = ∂ẋ/∂x at the newest sample. The reported state then moves by dx, and so
+        does every later one to first order. Only once the multistep has started
+        (from sample ORDER on); raises ValueError, changing nothing, before that or
+        for a non-finite dx.
+        """
+        dx = [float(d) for d in dx]
+        if len(dx) != STATE_SIZE or not _finite(dx):
+            raise ValueError(f"Navigator.correct: dx needs {STATE_SIZE} finite values")
+        if self._k < ORDER:
+            raise ValueError(f"Navigator.correct: no correction before sample {ORDER} "
+                             f"(t = {self.t!r} s): the start-up is not committed yet")
+        jdx = (self.jacobians(self._x, self._u)[0] @ np.array(dx)).tolist()
+        h = self._h
+        self._x = tuple(a + (d - h * j) for a, d, j in zip(self._x, dx, jdx))
+        self._hist = tuple(tuple(a + j for a, j in zip(row, jdx)) for row in self._hist)
+        self._report = tuple(a + d for a, d in zip(self._report, dx))
+
+    def jacobians(self, x, u):
+        """(J_x (16, 16), J_u (16, 12)): ∂ẋ/∂x and ∂ẋ/∂u of the navigation equations at
+        the state x (16,) and decoded sample u (12,), by complex step (exact to rounding:
+        the right-hand side is rational, and no difference of nearby values is formed)."""
+        step = 1e-30
+        x, u = [complex(c) for c in x], [complex(c) for c in u]
+        jx, ju = np.empty((STATE_SIZE, STATE_SIZE)), np.empty((STATE_SIZE, DECODED_SIZE))
+        for j in range(STATE_SIZE):
+            xj = list(x)
+            xj[j] += 1j * step
+            jx[:, j] = [d.imag / step for d in self._deriv(xj, u)]
+        for j in range(DECODED_SIZE):
+            uj = list(u)
+            uj[j] += 1j * step
+            ju[:, j] = [d.imag / step for d in self._deriv(x, uj)]
+        return jx, ju
 
     @property
     def t(self):
@@ -224,6 +270,7 @@ class Navigator:
         # Commit only now, so a refused step leaves everything as it was.
         self._h = h
         self._x, self._lo, self._hist, self._start, self._report = update
+        self._u = u
         self._k += 1
 
     def _decode(self, a):

@@ -96,3 +96,55 @@ def test_discretisation_matches_the_exponential_and_the_noise_integral():
     g = np.stack([np.sin(w * t) / w, np.cos(w * t)])            # Φ(s) B
     integrand = 3.0 * np.einsum("it,jt->ijt", g, g)
     np.testing.assert_allclose(Qd, np.trapezoid(integrand, t, axis=-1), rtol=1e-7)
+
+
+# ------------------------------------------------- closed-loop corrections of the navigator
+
+def test_a_zero_correction_changes_nothing(flight):
+    truth, readings, states = flight
+    nav, twin = _navigator(truth, states[0]), _navigator(truth, states[0])
+    for k in range(20):
+        nav.step(readings[k].tolist(), H)
+        twin.step(readings[k].tolist(), H)
+    twin.correct([0.0] * 16)
+    for k in range(20, 40):
+        nav.step(readings[k].tolist(), H)
+        twin.step(readings[k].tolist(), H)
+    assert nav.get_state() == twin.get_state()
+
+
+def test_a_correction_by_the_true_error_puts_the_navigator_back_on_track(flight):
+    """A navigator started 2 m and 3e-6 rad off, corrected at 10 s by its error measured
+    against a clean twin, then follows the twin: what is left is second order."""
+    truth, readings, states = flight
+    e0 = np.zeros(15)
+    e0[em.DR], e0[em.DV], e0[em.PHI], e0[em.DW] = [1.0, -2.0, 0.5], [0.01, 0.02, -0.01], \
+        [2e-6, -1e-6, 3e-6], [1e-8, -2e-8, 1e-8]
+    ref, off, free = (_navigator(truth, states[0], e) for e in (np.zeros(15), e0, e0))
+    for k in range(6000):
+        for nav in (ref, off, free):
+            nav.step(readings[k].tolist(), H)
+        if k == 999:
+            before = _error(ref, off)
+            T, _ = em.coordinates(off.get_state().report[3:7])
+            off.correct(-(T @ before))
+            np.testing.assert_allclose(_error(ref, off), 0.0, atol=1e-9 * np.abs(before).max())
+    left, kept = _error(ref, off), _error(ref, free)
+    # measured at 60 s: r 2.3e-8 m against 1.77 m uncorrected (1.3e-8 of it),
+    # v 9.8e-10 m/s against 2.5e-2 m/s (4.0e-8)
+    assert np.linalg.norm(left[em.DR]) < 1e-7 * np.linalg.norm(kept[em.DR]), (left, kept)
+    assert np.linalg.norm(left[em.DV]) < 2e-7 * np.linalg.norm(kept[em.DV])
+
+
+def test_no_correction_before_the_multistep_has_started(flight):
+    truth, readings, states = flight
+    nav = _navigator(truth, states[0])
+    nav.step(readings[0].tolist(), H)
+    before = nav.get_state()
+    with pytest.raises(ValueError, match="start-up"):
+        nav.correct([1.0] * 16)
+    for _ in range(6):
+        nav.step(readings[0].tolist(), H)
+    with pytest.raises(ValueError, match="finite"):
+        nav.correct([float("nan")] * 16)
+    assert nav.get_state().k == 7 and before.k == 1
