@@ -35,10 +35,11 @@ static const double WGS84_A = 6378137.0;
 
 /* ---------------------------------------------------------------- helpers */
 
-/* The shortest decimal that reads back as v, in the spirit of Python's repr. */
+/* Python's repr of a float: the shortest decimal that reads back as v, in fixed
+ * notation for exponents -4 ... 15 (with a ".0" on whole numbers), else as 1.5e-05. */
 static void repr(double v, char *buf, size_t n)
 {
-    int p;
+    int p, e;
     if (isnan(v)) {
         snprintf(buf, n, "nan");
         return;
@@ -48,14 +49,17 @@ static void repr(double v, char *buf, size_t n)
         return;
     }
     for (p = 1; p < 17; p++) {
-        snprintf(buf, n, "%.*g", p, v);
+        snprintf(buf, n, "%.*e", p - 1, v);
         if (strtod(buf, NULL) == v)
             break;
     }
-    if (p == 17)
-        snprintf(buf, n, "%.17g", v);
-    if (!strpbrk(buf, ".e"))
-        strncat(buf, ".0", n - strlen(buf) - 1);
+    snprintf(buf, n, "%.*e", p - 1, v);
+    e = atoi(strchr(buf, 'e') + 1);
+    if (-4 <= e && e < 16) {
+        snprintf(buf, n, "%.*f", p - 1 - e > 0 ? p - 1 - e : 0, v);
+        if (!strchr(buf, '.'))
+            strncat(buf, ".0", n - strlen(buf) - 1);
+    }
 }
 
 /* Append formatted text to err[0..n), truncating; pos tracks the end. */
