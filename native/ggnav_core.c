@@ -57,7 +57,7 @@ static void repr(double v, char *buf, size_t n)
     e = atoi(strchr(buf, 'e') + 1);
     if (-4 <= e && e < 16) {
         snprintf(buf, n, "%.*f", p - 1 - e > 0 ? p - 1 - e : 0, v);
-        if (!strchr(buf, '.'))
+        if (strspn(buf, "-0123456789") == strlen(buf))   /* whole: no point in any locale */
             strncat(buf, ".0", n - strlen(buf) - 1);
     }
 }
@@ -465,7 +465,7 @@ int ggnav_step(ggnav_state *s, const double readings[GGNAV_NREADINGS], double h,
 
 /* ggins.earth.ecef_to_geodetic_scalar: Heikkinen's closed form (Zhu 1993), with
  * only + - * / sqrt pow atan2, in the Python's order. */
-static void ecef_to_geodetic(double x, double y, double z, double *lat, double *lon, double *hgt)
+static void ecef_to_geodetic_scalar(double x, double y, double z, double *lat, double *lon, double *hgt)
 {
     const double a = WGS84_A, b = WGS84_A * (1.0 - WGS84_F), e2 = WGS84_E2;
     const double ep2 = WGS84_E2 / (1.0 - WGS84_E2);
@@ -501,5 +501,5 @@ void ggnav_outputs(const ggnav_state *s, double out[GGNAV_NOUTPUTS])
     for (i = 0; i < 3; i++)
         out[9 + i] = x[i];                                               /* w_b */
     out[12] = qw * n; out[13] = qx * n; out[14] = qy * n; out[15] = qz * n;
-    ecef_to_geodetic(x[7], x[8], x[9], &out[16], &out[17], &out[18]);
+    ecef_to_geodetic_scalar(x[7], x[8], x[9], &out[16], &out[17], &out[18]);
 }

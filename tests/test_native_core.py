@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, strategies as st
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES, scenario
 from ggins.cbuild import compile_program, compile_shared, find_cc
@@ -206,6 +207,21 @@ def test_c_adams_weights_are_the_pythons_bit_for_bit():
 
 
 # ------------------------------------------------------------------ C against Python
+finite = st.floats(allow_nan=False, allow_infinity=False)
+
+
+@given(L=st.floats(1e-3, 10.0), a=st.lists(finite, min_size=18, max_size=18))
+def test_c_decode_is_the_pythons_for_any_readings(lib, L, a):
+    assert golden.hexs(c_decode(lib, L, a)) == golden.hexs(py_decode(L, a))
+
+
+@given(we=st.floats(-1.0, 1.0), x=st.lists(st.floats(-1e8, 1e8), min_size=16, max_size=16),
+       u=st.lists(st.floats(-1e3, 1e3), min_size=12, max_size=12))
+def test_c_deriv_is_the_pythons_for_any_state(lib, we, x, u):
+    assume(x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6] != 0.0)  # Python would raise
+    assert golden.hexs(c_deriv(lib, we, x, u)) == golden.hexs(py_deriv(we, x, u))
+
+
 def compare_runs(lib, name, duration):
     """Run the Python navigator and the C core on the same readings of a shipped
     scenario at its step; return (python outputs, C outputs, truth), all (n + 1, 19)."""
@@ -309,6 +325,8 @@ def test_invalid_parameters_are_refused_alike(lib, change, says):
             make(**init)
         messages.append(str(e.value))
     assert says in messages[0] and says in messages[1]
+    if "quaternion" not in says:                # the norm shown there is hypot's, not the same code
+        assert messages[0] == messages[1]
 
 
 def test_reset_and_struct_copy_restore_exactly(lib):
