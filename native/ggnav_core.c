@@ -456,6 +456,7 @@ int ggnav_step(ggnav_state *s, const double readings[GGNAV_NREADINGS], double h,
         say(err, n, &pos, " s (readings out of any physical range?)");
         return 1;
     }
+    memcpy(t.u, u, sizeof t.u);
     t.k += 1;
     *s = t;
     return 0;

@@ -33,6 +33,7 @@ typedef struct {               /* plain data: copying the struct copies the whol
     double hist[GGNAV_ORDER][GGNAV_STATE_SIZE];              /* newest first */
     double start[GGNAV_ORDER - 1][GGNAV_DECODED_SIZE];       /* k of them while k < ORDER */
     double report[GGNAV_STATE_SIZE];
+    double u[GGNAV_DECODED_SIZE];                            /* newest decoded sample; k > 0 */
 } ggnav_state;
 
 /* Initialise from the parameters (Navigator.__init__). 0 on success; else nonzero,

@@ -52,7 +52,7 @@ class State(ctypes.Structure):
                 ("lo", ctypes.c_double * STATE_SIZE),
                 ("hist", (ctypes.c_double * STATE_SIZE) * ORDER),
                 ("start", (ctypes.c_double * DECODED_SIZE) * (ORDER - 1)),
-                ("report", ctypes.c_double * STATE_SIZE)]
+                ("report", ctypes.c_double * STATE_SIZE), ("u", ctypes.c_double * DECODED_SIZE)]
 
 
 def _doubles(values):
@@ -109,7 +109,7 @@ class CNavigator:
                               tuple(s.x) if running else None, tuple(s.lo) if running else None,
                               tuple(map(tuple, s.hist)) if running else None,
                               () if running else tuple(tuple(s.start[i]) for i in range(k)),
-                              tuple(s.report))
+                              tuple(s.report), tuple(s.u) if k else None)
 
 
 def c_decode(lib, L, a):

@@ -35,10 +35,10 @@ def unhex(values):
 
 def state_json(state):
     """A NavigatorState as JSON-ready data, every float in hex."""
-    k, h, x, lo, hist, start, report = state
+    k, h, x, lo, hist, start, report, u = state
     return {"k": k, "h": None if h is None else h.hex(), "x": hexs(x), "lo": hexs(lo),
             "hist": None if hist is None else [hexs(r) for r in hist],
-            "start": [hexs(r) for r in start], "report": hexs(report)}
+            "start": [hexs(r) for r in start], "report": hexs(report), "u": hexs(u)}
 
 
 def outputs_sha256(rows):
