@@ -34,8 +34,9 @@ class Host:
 
     def __init__(self, fmu_path, name="inst"):
         fmu_path = str(fmu_path)
-        if fmu_path not in _EXTRACTED:
-            _EXTRACTED[fmu_path] = (read_model_description(fmu_path), extract(fmu_path))
+        if fmu_path not in _EXTRACTED:   # beside the FMU (a test folder), not in the system temp
+            where = extract(fmu_path, unzipdir=fmu_path.removesuffix(".fmu") + ".extracted")
+            _EXTRACTED[fmu_path] = (read_model_description(fmu_path), where)
         self.md, where = _EXTRACTED[fmu_path]
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.var = {v.name: v for v in self.md.modelVariables}
