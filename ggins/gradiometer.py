@@ -9,14 +9,26 @@ Decoding (navigator side), seed eqs. 7-9: pair differences give
 M = Ω² + Ω̇ − T, the seed's A = −M (eq. 7), and Ω̇ = (M − Mᵀ)/2 (eq. 9).
 The specific force at O is the mean of the six triads.
 """
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from .rotation import cross
 
 #: Unit direction of each triad on body axes, triads 1..6 (seed numbering).
 TRIAD_DIRECTIONS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], float)
 
 _NOISE_BLOCK = 4096  # samples per noise block: noise is a pure function of (seed, block)
+
+
+@functools.lru_cache(maxsize=4)
+def _noise_block(seed, block):
+    """Standard normals (_NOISE_BLOCK, 18) of one block, read-only: cached, because a
+    one-sample caller (GGSensor) would otherwise draw the whole block every sample."""
+    rows = np.random.Generator(np.random.PCG64([seed, block])).standard_normal((_NOISE_BLOCK, 18))
+    rows.flags.writeable = False
+    return rows
 
 
 def _zeros18():
@@ -61,9 +73,8 @@ class InstrumentErrors:
             return out
         blocks = k // _NOISE_BLOCK
         for b in np.unique(blocks):
-            rows = np.random.Generator(np.random.PCG64([self.seed, int(b)])).standard_normal((_NOISE_BLOCK, 18))
             sel = blocks == b
-            out[sel] = rows[k[sel] % _NOISE_BLOCK]
+            out[sel] = _noise_block(self.seed, int(b))[k[sel] % _NOISE_BLOCK]
         return out * (self.noise_psd / np.sqrt(dt))
 
 
@@ -93,7 +104,7 @@ class Gradiometer:
         f_common = np.einsum("nji,nj->ni", C, motion.a_e - gp_e)                  # a₀ − g'(r), body
         w, wd = motion.w_b[:, None, :], motion.wdot_b[:, None, :]
         rho = np.broadcast_to(rho_b, dgp_e.shape)
-        local = np.cross(w, np.cross(w, rho)) + np.cross(wd, rho) - np.einsum("nji,nsj->nsi", C, dgp_e)
+        local = cross(w, cross(w, rho)) + cross(wd, rho) - np.einsum("nji,nsj->nsi", C, dgp_e)
         return (f_common[:, None, :] + local).reshape(-1, 18)                     # eq. 6
 
     def readings(self, motion, field, dt, k):

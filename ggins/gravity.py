@@ -8,11 +8,13 @@ G = ∇g = T − Ω'².
 
 The navigator never uses these: it propagates g from the measured gradient.
 """
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from .earth import WGS84_A, WGS84_E2, WGS84_GM, WGS84_J2, WGS84_J3, WGS84_J4, OMEGA_E, geodetic_to_ecef
+from .earth import (WGS84_A, WGS84_E2, WGS84_GM, WGS84_J2, WGS84_J3, WGS84_J4, OMEGA_E,
+                    ecef_to_geodetic_scalar, geodetic_to_ecef)
 
 G_NEWTON = 6.67430e-11  # m³/(kg s²), CODATA 2018
 
@@ -100,6 +102,10 @@ class PointMass:
     def surface_point(self, lat, lon, h):
         return geodetic_to_ecef(lat, lon, h, a=self.radius, e2=0.0)
 
+    def height(self, x, y, z):
+        """Height [m] of the point (x, y, z) [m, E] above the sphere."""
+        return math.sqrt(x * x + y * y + z * z) - self.radius
+
     def gravitation(self, r_e, gradient=True):
         return _point_mass(r_e, np.zeros(3), self.mu, gradient)
 
@@ -120,6 +126,10 @@ class ZonalEarth:
 
     def surface_point(self, lat, lon, h):
         return geodetic_to_ecef(lat, lon, h, a=WGS84_A, e2=WGS84_E2)
+
+    def height(self, x, y, z):
+        """Height [m] of the point (x, y, z) [m, E] above the WGS-84 ellipsoid."""
+        return ecef_to_geodetic_scalar(x, y, z)[2]
 
     def _harmonics(self, r_e, gradient):
         """The J_n terms alone (≤ 1e-2 m/s²) and, if asked, their gradient."""

@@ -16,6 +16,16 @@ def skew(v):
                      np.stack([-y, x, z], -1)], -2)
 
 
+def cross(a, b):
+    """a × b over the last axis (3), broadcast: the same products and differences as
+    np.cross (so the same bits), without its axis handling, which costs ~15 µs a
+    call on the one-sample path of GGSensor."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -1)
+
+
 def quat_to_dcm(q):
     """Unit quaternion (..., 4), scalar first → rotation matrix (..., 3, 3)."""
     q = np.asarray(q, float)

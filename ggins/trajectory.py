@@ -6,7 +6,13 @@ Taylor jets (``ggins.jet``), so the position, Earth-relative velocity, absolute
 acceleration of O, attitude, absolute angular rate and angular acceleration all
 come out exactly, vectorised over the sample times:
 
-    motion = trajectory.motion(t, omega_e)   # t (n,) [s]
+    kin = trajectory.kinematics(t, omega_e)   # t (n,) [s]: a vehicle's kinematic state
+    motion = trajectory.motion(t, omega_e)    # = motion_from_kinematics(kin, omega_e)
+
+``motion_from_kinematics`` is the one conversion from a kinematic state (what any
+vehicle gives: Earth-relative acceleration, attitude quaternion) to the Motion the
+gradiometer needs (absolute acceleration, attitude matrix); the truth and GGSensor
+both go through it, so the same kinematics give the same readings bit for bit.
 
 Attitude convention: the local frame n is ENU (east, north, up);
 C_nb = Rz(yaw) · Ry(pitch) · Rx(roll), so with all angles zero the body axes are
@@ -21,7 +27,7 @@ import numpy as np
 
 from . import jet
 from .earth import WGS84_A, WGS84_E2
-from .rotation import quat_multiply
+from .rotation import cross, quat_multiply, quat_to_dcm
 
 _ORDER = 3  # ω̇ needs the angles' second derivative; the flight's angles come from velocity
 
@@ -36,6 +42,31 @@ class Motion(NamedTuple):
     q_eb: np.ndarray     # (n, 4) the same attitude as a quaternion, continuous in time
     w_b: np.ndarray      # (n, 3) absolute angular rate on body axes [rad/s]
     wdot_b: np.ndarray   # (n, 3) absolute angular acceleration on body axes [rad/s²]
+
+
+class Kinematics(NamedTuple):
+    """A vehicle's kinematic state of O at n times (GGSensor's inputs; leading axis n)."""
+    t: np.ndarray        # (n,) [s]
+    r_e: np.ndarray      # (n, 3) position of O, ECEF [m]
+    v_e: np.ndarray      # (n, 3) velocity relative to the Earth, ECEF axes [m/s]
+    acc_e: np.ndarray    # (n, 3) acceleration relative to the Earth, d²r_e/dt² seen in E [m/s²]
+    q_eb: np.ndarray     # (n, 4) attitude body → E, unit quaternion, scalar first
+    w_b: np.ndarray      # (n, 3) absolute angular rate on body axes [rad/s]
+    dw_b: np.ndarray     # (n, 3) absolute angular acceleration on body axes [rad/s²]
+
+
+def motion_from_kinematics(kin, omega_e):
+    """Motion of a Kinematics for an Earth rotating at omega_e [rad/s] about z_E.
+
+    q is normalised (a vehicle's quaternion is unit only to its integration error;
+    an unnormalised q would scale C_eb by |q|²) and C_eb is computed from it, so
+    the attitude the readings see is the attitude reported.
+    """
+    q = kin.q_eb / np.linalg.norm(kin.q_eb, axis=-1, keepdims=True)
+    we = np.array([0.0, 0.0, omega_e])
+    # Absolute acceleration from the Earth-relative one (Coriolis and centripetal terms).
+    a_e = kin.acc_e + 2.0 * cross(we, kin.v_e) + cross(we, cross(we, kin.r_e))
+    return Motion(kin.t, kin.r_e, kin.v_e, a_e, quat_to_dcm(q), q, kin.w_b, kin.dw_b)
 
 
 def _rot(axis, angle):
@@ -94,21 +125,24 @@ class Trajectory:
     def path(self, t):
         raise NotImplementedError
 
-    def motion(self, t, omega_e):
-        """Exact Motion at times t (n,) [s] for an Earth rotating at omega_e [rad/s]."""
+    def kinematics(self, t, omega_e):
+        """Exact Kinematics at times t (n,) [s] for an Earth rotating at omega_e [rad/s]
+        (ω_b is absolute, so it depends on omega_e)."""
         t = np.atleast_1d(np.asarray(t, float))
         lat, lon, h, yaw, pitch, roll = self.path(jet.Jet.time(t, _ORDER))
         r, C_en = _geodetic(lat, lon, h, *self.ellipsoid)
         C = jet.matmul(C_en, jet.matmul(_rot(2, yaw), jet.matmul(_rot(1, pitch), _rot(0, roll))))
-        r_e, v_e, rdd = r.c[0], r.derivative(1), r.derivative(2)
         we = np.array([0.0, 0.0, omega_e])
-        # Absolute acceleration from the Earth-relative one (Coriolis and centripetal terms).
-        a_e = rdd + 2.0 * np.cross(we, v_e) + np.cross(we, np.cross(we, r_e))
         # Ω_rel = C_ebᵀ Ċ_eb (rate relative to E); absolute ω_b = ω_rel + C_ebᵀ ω_e.
         Crel = jet.matmul(jet.transpose(jet.Jet(C.c[:-1])), C.diff())
         w = jet.stack([Crel[..., 2, 1], Crel[..., 0, 2], Crel[..., 1, 0]])
         w = w + jet.Jet(np.einsum("k...ji,j->k...i", C.c[:-1], we))
-        return Motion(t, r_e, v_e, a_e, C.c[0], _quaternion(lat, lon, yaw, pitch, roll), w.c[0], w.derivative(1))
+        return Kinematics(t, r.c[0], r.derivative(1), r.derivative(2),
+                          _quaternion(lat, lon, yaw, pitch, roll), w.c[0], w.derivative(1))
+
+    def motion(self, t, omega_e):
+        """Exact Motion at times t (n,) [s] for an Earth rotating at omega_e [rad/s]."""
+        return motion_from_kinematics(self.kinematics(t, omega_e), omega_e)
 
 
 def _zero(t):

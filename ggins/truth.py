@@ -1,11 +1,15 @@
 """The truth: trajectory + gravity field + gradiometer → readings and true state.
 
+The readings come from the trajectory's kinematics through ``ggins.sensor.measure``,
+the path GGSensor takes for any vehicle's kinematics.
+
 ``Truth.sample(t)`` is vectorised over times; ``TruthStream`` serves one sample at
 a time from chunks computed ahead, so the per-step cost in an FMU stays small.
 """
 import numpy as np
 
 from .earth import ecef_to_geodetic
+from .sensor import measure
 
 
 class Truth:
@@ -25,11 +29,8 @@ class Truth:
 
     def sample(self, t):
         """Readings (n, 18) [m/s²] and true state (n, 19) in OUTPUT_NAMES order at t (n,)."""
-        t = np.atleast_1d(np.asarray(t, float))
-        m = self.motion(t)
-        k = np.rint(t / self.dt).astype(np.int64)
-        readings = self.gradiometer.readings(m, self.field, self.dt, k)
-        g_e, _ = self.field.gravity(m.r_e, gradient=False)
+        kin = self.trajectory.kinematics(t, self.field.omega_e)
+        readings, m, g_e = measure(kin, self.field, self.gradiometer, self.dt)
         lat, lon, h = ecef_to_geodetic(m.r_e)
         state = np.column_stack([m.r_e, m.v_e, g_e, m.w_b, m.q_eb, lat, lon, h])
         return readings, state

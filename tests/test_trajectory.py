@@ -3,7 +3,6 @@ import numpy as np
 import pytest
 
 from ggins.earth import OMEGA_E
-from ggins.rotation import quat_to_dcm
 from ggins.trajectory import EquatorialCruise, Flight, Stationary, Tumbling
 
 TRAJECTORIES = {"equator": (EquatorialCruise(), 0.0), "stationary": (Stationary(), OMEGA_E),
@@ -33,7 +32,7 @@ def test_attitude_is_orthonormal_and_quaternion_is_continuous(name):
     traj, we = TRAJECTORIES[name]
     m = traj.motion(np.linspace(0.0, 300.0, 3001), we)
     assert np.abs(m.C_eb @ np.swapaxes(m.C_eb, 1, 2) - np.eye(3)).max() < 1e-15
-    assert np.abs(quat_to_dcm(m.q_eb) - m.C_eb).max() < 1e-14
+    assert np.abs(np.linalg.norm(m.q_eb, axis=1) - 1.0).max() < 1e-15   # C_eb is made from q
     assert np.abs(np.diff(m.q_eb, axis=0)).max() < 0.1  # never a sign jump
 
 
