@@ -69,7 +69,8 @@ def test_stale_fmus_are_detected(tmp_path, built_fmus):
     d = tmp_path / "f"
     d.mkdir()
     (d / "GGTruth.fmu").write_bytes(b"not an fmu")                       # unreadable build id
-    shutil.copy2(built_fmus / "GGNavigator.fmu", d / "GGNavigator.fmu")
+    for model in ("GGNavigator", "GGSensor"):
+        shutil.copy2(built_fmus / f"{model}.fmu", d / f"{model}.fmu")
     assert fmubuild.stale_fmus(d) == ["GGTruth"]
     (d / "GGTruth.fmu").unlink()
     assert fmubuild.stale_fmus(d) == ["GGTruth"]                              # missing
@@ -227,11 +228,11 @@ def test_scenarios_lists_names_with_descriptions(capsys):
 def test_build_and_validate(tmp_path, capsys):
     d = tmp_path / "fmus"
     assert run_cli("build", "--out", d, "--no-systems") == 0
-    assert (d / "GGNavigator.fmu").is_file() and (d / "GGTruth.fmu").is_file()
+    assert all((d / f"{model}.fmu").is_file() for model in fmubuild.SLAVES)
     capsys.readouterr()
     assert run_cli("validate", "--fmu-dir", d) == 0
     out = capsys.readouterr().out
-    assert out.count(": valid") == 2
+    assert out.count(": valid") == len(fmubuild.SLAVES) == 3
 
 
 def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch):

@@ -70,7 +70,7 @@ def test_navigator_defaults_are_the_truth_initial_state_exactly(built_fmus):
 
 def test_fmus_carry_ggins_scenarios_and_build_id(built_fmus):
     current = fmubuild.source_build_id()
-    for model in ("GGNavigator", "GGTruth"):
+    for model in fmubuild.SLAVES:
         fmu = built_fmus / f"{model}.fmu"
         names = set(zipfile.ZipFile(fmu).namelist())
         for f in ("ggins/__init__.py", "ggins/navigator.py", "ggins/truth.py",
@@ -82,7 +82,7 @@ def test_fmus_carry_ggins_scenarios_and_build_id(built_fmus):
 
 
 def test_stale_fmus_are_detected(built_fmus, tmp_path):
-    for model in ("GGNavigator", "GGTruth"):
+    for model in fmubuild.SLAVES:
         shutil.copy(built_fmus / f"{model}.fmu", tmp_path)
     _rewrite(tmp_path / "GGTruth.fmu", {"resources/ggtruth_build.json": lambda b: json.dumps(
         {**json.loads(b), "build_id": "0"}).encode()})

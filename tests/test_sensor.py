@@ -166,3 +166,177 @@ def test_defaults_build_a_sensor_and_its_start_inputs_are_measurable():
     # at rest: every triad reads about -g (up, here body x), 9.78 m/s² at the equator
     assert abs(np.linalg.norm(g) - 9.780) < 1e-2 and np.abs(r.reshape(6, 3) + g).max() < 1e-6
     assert len(sn.KINEMATIC_NAMES) == 19 and len(INPUT_NAMES) == 18
+
+
+# --------------------------------------------------------------------------- #
+# Through the FMU (fmpy's low-level API).
+# --------------------------------------------------------------------------- #
+
+from fmpy import read_model_description  # noqa: E402
+from fmpy.validation import validate_fmu  # noqa: E402
+from test_fmu_lifecycle import DISCARD, ERROR, H, OK, Host  # noqa: E402
+
+OUTS = (*INPUT_NAMES, *sn.GRAVITY_NAMES)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _remove_extracted():
+    """Remove the FMUs this module had extracted (the shared host caches them)."""
+    import shutil
+
+    import test_fmu_lifecycle as lc
+    before = set(lc._EXTRACTED)
+    yield
+    for path in set(lc._EXTRACTED) - before:
+        shutil.rmtree(lc._EXTRACTED.pop(path)[1], ignore_errors=True)
+
+
+@pytest.fixture
+def sensor(built_fmus):
+    h = Host(built_fmus / "GGSensor.fmu", "sensor")
+    yield h
+    h.close()
+
+
+def sensor_parameters(sc):
+    """GGSensor's parameters {name: value} for a scenario, earth and seed included."""
+    p, earth, seed = sn.parameters_of(sc.field, sc.gradiometer, sc.step)
+    return dict(p, earth=earth, seed=seed)
+
+
+def feed(host, rows, k0=0, n=None):
+    """Set inputs rows[k], read the readings, step; return the readings read."""
+    out = []
+    for k in range(k0, k0 + (len(rows) - k0 if n is None else n)):
+        host.set(sn.KINEMATIC_NAMES, rows[k])
+        out.append(host.get(OUTS))
+        assert host.step(k * H) == OK, host.messages()
+    return out
+
+
+def test_validate_fmu_reports_nothing_and_outputs_depend_on_every_input(built_fmus):
+    fmu = str(built_fmus / "GGSensor.fmu")
+    assert validate_fmu(fmu) == []
+    md = read_model_description(fmu)
+    by = lambda c: [v.name for v in md.modelVariables if v.causality == c]  # noqa: E731
+    assert by("input") == list(sn.KINEMATIC_NAMES)
+    assert by("output") == list(OUTS)
+    assert [p.name for p in sn.PARAMETERS] + ["seed", "earth"] == by("parameter")
+    units = {u.name for u in md.unitDefinitions}
+    assert all(v.unit in units for v in md.modelVariables if v.type == "Real")
+    assert all(v.description for v in md.modelVariables)
+    inputs = {v for v in md.modelVariables if v.causality == "input"}
+    assert [u.variable.name for u in md.outputs] == list(OUTS)
+    assert all(set(u.dependencies) == inputs for u in md.outputs)      # direct feedthrough
+    assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
+
+
+@pytest.mark.parametrize("name", ["flight", "noisy_flight"])
+def test_fmu_fed_the_truths_kinematics_gives_the_truth_fmus_readings(built_fmus, sensor, name):
+    sc, t, readings, state, rows = scenario_kinematics(name, 200)
+    truth = Host(built_fmus / "GGTruth.fmu", "truth")
+    try:
+        truth.init(scenario=name)
+        expected = []
+        for k in range(len(rows)):
+            expected.append(truth.get((*INPUT_NAMES, "g_x", "g_y", "g_z")))
+            assert truth.step(k * H) == OK
+    finally:
+        truth.close()
+    sensor.init(**sensor_parameters(sc))
+    assert feed(sensor, rows) == expected                       # bit for bit
+    assert not sensor.messages(1)
+
+
+def test_outputs_follow_the_inputs_set_now_also_in_initialisation_mode(sensor):
+    sc, t, readings, _, rows = scenario_kinematics("flight", 3)
+    f = sensor.fmu
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    for name, value in sensor_parameters(sc).items():
+        kind = sensor.var[name].type
+        (f.setString if kind == "String" else f.setInteger if kind == "Integer" else f.setReal)(
+            [sensor.vr[name]], [value])
+    sensor.set(sn.KINEMATIC_NAMES, rows[0])
+    assert sensor.get(INPUT_NAMES) == readings[0].tolist()      # before initialisation ends
+    f.exitInitializationMode()
+    sensor.set(sn.KINEMATIC_NAMES, rows[2])
+    assert sensor.get(INPUT_NAMES) != readings[0].tolist()      # moved with the inputs
+    sensor.set(sn.KINEMATIC_NAMES, rows[0])
+    assert sensor.get(INPUT_NAMES) == readings[0].tolist()
+
+
+@pytest.mark.parametrize("index, value, words", [
+    (10, 1.05, ["q_w", "not unit"]),                 # q_x scaled: |q| ≠ 1
+    (4, math.nan, ["v_y", "not finite"]),
+    (0, 1000.0, ["r_x", "inside the Earth"]),
+])
+def test_bad_input_is_refused_and_logged_and_nothing_is_lost(sensor, index, value, words):
+    sc, t, readings, _, rows = scenario_kinematics("noisy_flight", 12)
+    sensor.init(**sensor_parameters(sc))
+    got = feed(sensor, rows, 0, 5)
+    bad = list(rows[5])
+    bad[index] = value if index != 10 else bad[index] * value + 0.05
+    sensor.set(sn.KINEMATIC_NAMES, bad)
+    n_log = len(sensor.log)
+    assert all(math.isnan(x) for x in sensor.get(OUTS))           # no stale reading passes on
+    errors = [m for s, m in sensor.log[n_log:] if s == ERROR]
+    assert errors and all(w in errors[0] for w in words), sensor.log[n_log:]
+    assert "t=0.05 s" in errors[0]
+    assert sensor.step(5 * H) == DISCARD
+    discards = [m for s, m in sensor.log[n_log:] if s == DISCARD]
+    assert discards and all(w in discards[0] for w in words)
+    assert sensor.step(5 * H) == DISCARD                         # still the same inputs
+    got += feed(sensor, rows, 5)                                  # corrected: the retry
+    assert got == [r + g for r, g in zip(readings.tolist(), scenario_kinematics(
+        "noisy_flight", 12)[3][:, 6:9].tolist())]
+
+
+@pytest.mark.parametrize("params, words", [
+    ({"L": 0.0}, ["L"]),
+    ({"dt": 0.0}, ["dt"]),
+    ({"earth": "Moon"}, ["earth", "Moon"]),
+    ({"seed": -3}, ["seed"]),
+    ({"anomaly2_mass": 1e14, "anomaly2_depth": -5.0}, ["anomaly2_depth"]),
+    ({"bias4_z": math.inf}, ["bias4_z"]),
+    ({"mu": math.nan}, ["mu"]),
+])
+def test_invalid_parameters_are_refused_at_initialisation(sensor, params, words):
+    sensor.init(**params)
+    refusals = [m for m in sensor.messages(ERROR) if "refused" in m]
+    assert refusals and all(w in refusals[0] for w in words), sensor.log
+    assert sensor.step(0.0) == DISCARD
+
+
+def test_wrong_step_size_and_skipped_steps_are_discarded(sensor):
+    sc, t, readings, _, rows = scenario_kinematics("flight", 4)
+    sensor.init(**sensor_parameters(sc))
+    sensor.set(sn.KINEMATIC_NAMES, rows[0])
+    assert sensor.step(0.0, 0.02) == DISCARD
+    assert any("dt = 0.01" in m for m in sensor.messages(DISCARD))
+    assert sensor.step(0.03) == DISCARD
+    assert feed(sensor, rows)[3][:18] == readings[3].tolist()
+
+
+def test_state_rollback_and_a_fresh_instance_continue_bit_for_bit(built_fmus, sensor):
+    sc, t, readings, _, rows = scenario_kinematics("noisy_flight", 20)
+    sensor.init(**sensor_parameters(sc))
+    feed(sensor, rows, 0, 8)
+    sensor.set(sn.KINEMATIC_NAMES, rows[8])
+    state = sensor.fmu.getFMUstate()
+    blob = sensor.fmu.serializeFMUstate(state)
+    ahead = feed(sensor, rows, 8)
+    sensor.fmu.setFMUstate(state)
+    assert feed(sensor, rows, 8) == ahead
+    sensor.fmu.freeFMUstate(state)
+    other = Host(built_fmus / "GGSensor.fmu", "other")
+    try:
+        other.init()                                   # default parameters: the state's rule
+        restored = other.fmu.deSerializeFMUstate(blob)
+        other.fmu.setFMUstate(restored)
+        other.fmu.freeFMUstate(restored)
+        assert other.get(OUTS) == ahead[0]             # recomputed from the restored inputs
+        assert feed(other, rows, 8) == ahead
+        assert not other.messages(ERROR)
+    finally:
+        other.close()
