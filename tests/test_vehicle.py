@@ -1,0 +1,189 @@
+"""A vehicle ggins did not write drives the navigator through GGSensor (issue 11).
+
+The example vehicle (examples/vehicle) is built as an FMU and validated; the chain
+vehicle → GGSensor → GGNavigator with the feedthrough ordered within each step is
+bit for bit the same through the FMUs as in process; it adds no lag (it equals
+GGTruth → GGNavigator on the same motion, where a Jacobi ordering does not); and the
+navigator's errors are the vehicle's own inconsistency, propagated.
+"""
+import ast
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+from ggins import INPUT_NAMES, OUTPUT_NAMES, roundtrip
+from ggins import sensor as sn
+from ggins.rotation import quat_multiply
+from ggins.scenario import load
+from test_fmu_lifecycle import OK, H, Host
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "vehicle"
+sys.path.insert(0, str(EXAMPLE))
+import chain  # noqa: E402
+import consistency  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def vehicle_fmu(tmp_path_factory):
+    from pythonfmu.builder import FmuBuilder
+    out = tmp_path_factory.mktemp("vehicle")
+    saved = list(sys.path)
+    try:
+        fmu = FmuBuilder.build_FMU(EXAMPLE / "vehicle_slave.py", dest=out,
+                                   project_files=[EXAMPLE / "rigidbody.py"])
+    finally:
+        sys.path[:] = saved               # pythonfmu leaves its staging folder on sys.path
+        sys.modules.pop("vehicle_slave", None)
+    return Path(fmu)
+
+
+def test_the_vehicle_is_written_without_ggins():
+    for name in ("rigidbody.py", "vehicle_slave.py"):
+        tree = ast.parse((EXAMPLE / name).read_text(encoding="utf-8"))
+        imported = {a.name.split(".")[0] for n in ast.walk(tree) if isinstance(n, ast.Import)
+                    for a in n.names}
+        imported |= {n.module.split(".")[0] for n in ast.walk(tree)
+                     if isinstance(n, ast.ImportFrom) and n.module}
+        assert imported <= {"math", "xml", "pythonfmu", "rigidbody"}, (name, imported)
+
+
+def test_vehicle_fmu_validates_and_outputs_exactly_the_sensors_inputs(vehicle_fmu):
+    assert validate_fmu(str(vehicle_fmu)) == []
+    md = read_model_description(str(vehicle_fmu))
+    assert [v.name for v in md.modelVariables if v.causality == "output"] == list(sn.KINEMATIC_NAMES)
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == []
+
+
+@pytest.mark.parametrize("order", ["ordered", "jacobi"])
+def test_the_fmu_chain_is_the_in_process_chain_bit_for_bit(vehicle_fmu, built_fmus, order):
+    fmus = chain.run_fmus(vehicle_fmu, built_fmus / "GGSensor.fmu", built_fmus / "GGNavigator.fmu",
+                          1.0, H, 2, order)
+    inproc = chain.run_in_process(1.0, H, 2, order)
+    for part in ("vehicle", "readings", "nav"):
+        assert np.array_equal(getattr(fmus, part), getattr(inproc, part)), part
+
+
+def test_ordered_feedthrough_adds_no_lag(built_fmus):
+    """The flight's exact kinematics through GGSensor into GGNavigator give, bit for bit,
+    GGTruth → GGNavigator; reading the sensor before setting its inputs (Jacobi) gives the
+    reading of t_(k-1): 8e-3 m/s of velocity error after 1.2 s, against 1.3e-13."""
+    sc = load("flight")
+    n = 120
+    t = np.arange(n) * H
+    kin = sc.trajectory.kinematics(t, sc.omega_e)
+    rows = np.hstack([kin.r_e, kin.v_e, kin.acc_e, kin.q_eb, kin.w_b, kin.dw_b]).tolist()
+    p, earth, seed = sn.parameters_of(sc.field, sc.gradiometer, H)
+
+    def navigate(source):
+        """Navigator outputs after each step, readings from source(k)."""
+        nav = Host(built_fmus / "GGNavigator.fmu", "nav")
+        try:
+            nav.init()                      # defaults: the flight's state at t = 0
+            out = []
+            for k in range(n):
+                nav.set(INPUT_NAMES, source(k))
+                assert nav.step(k * H) == OK, nav.messages()
+                out.append(nav.get(OUTPUT_NAMES))
+            return np.array(out)
+        finally:
+            nav.close()
+
+    truth = Host(built_fmus / "GGTruth.fmu", "truth")
+    sensor = Host(built_fmus / "GGSensor.fmu", "sensor")
+    try:
+        truth.init(scenario="flight")
+        sensor.init(earth=earth, seed=seed, **p)
+
+        def from_truth(k):
+            if k:
+                assert truth.step((k - 1) * H) == OK
+            return truth.get(INPUT_NAMES)
+
+        def ordered(k):
+            if k:
+                assert sensor.step((k - 1) * H) == OK
+            sensor.set(sn.KINEMATIC_NAMES, rows[k])
+            return sensor.get(INPUT_NAMES)
+
+        def jacobi(k):
+            if k:
+                assert sensor.step((k - 1) * H) == OK
+            a = sensor.get(INPUT_NAMES)           # of the inputs set one step earlier
+            sensor.set(sn.KINEMATIC_NAMES, rows[k])
+            return a if k else sensor.get(INPUT_NAMES)
+
+        reference = navigate(from_truth)
+        assert np.array_equal(navigate(ordered), reference)
+        sensor.fmu.reset()
+        sensor.init(earth=earth, seed=seed, **p)
+        lagged = navigate(jacobi)
+    finally:
+        truth.close()
+        sensor.close()
+    _, states = sc.truth(H).sample(t + H)
+    err = lambda out: np.linalg.norm(out[6:, 3:6] - states[6:, 3:6], axis=1).max()  # noqa: E731
+    assert err(reference) < 1e-12 and err(lagged) > 1e-3                         # m/s
+
+
+def test_exact_kinematics_reach_the_built_in_level():
+    """In process, the chain on exact kinematics is the round trip of the built-in
+    scenario, so its errors are the scenario's."""
+    sc = load("tumbling")
+    duration = 5.0
+    trip = roundtrip.navigate(sc.truth(H), duration)
+    t = np.arange(int(round(duration / H)) + 1) * H
+    kin = sc.trajectory.kinematics(t, sc.omega_e)
+    rows = np.hstack([kin.r_e, kin.v_e, kin.acc_e, kin.q_eb, kin.w_b, kin.dw_b]).tolist()
+    s = sn.Sensor(sc.field, sc.gradiometer, H)
+    readings = np.array([s.sample(tk, u)[0] for tk, u in zip(t.tolist(), rows)])
+    assert np.array_equal(readings, sc.truth(H).sample(t)[0])      # hence the same navigation
+    assert roundtrip.peak_errors(trip)["position"] < 1e-8            # m, the scenario's level
+
+
+def _residual_ratios(run):
+    """{channel: peak |navigator error − predicted| / peak |predicted|} after the start-up."""
+    p = consistency.propagate(run)
+    U, Y = run.vehicle, run.nav
+    d = quat_multiply(U[:, 9:13] * [1.0, -1.0, -1.0, -1.0], Y[:, 12:16])
+    errors = {"rate": Y[:, 9:12] - U[:, 13:16], "attitude": 2.0 * d[:, 1:] * np.sign(d[:, :1]),
+              "velocity": Y[:, 3:6] - U[:, 3:6], "position": Y[:, 0:3] - U[:, 0:3]}
+    k = chain.START_UP
+    peak = lambda x: np.linalg.norm(x[k:], axis=1).max()  # noqa: E731
+    return {c: peak(errors[c] - p[c]) / peak(p[c]) for c in errors}, \
+        {c: peak(p[c]) for c in errors}
+
+
+def test_navigator_errors_are_the_vehicles_rate_inconsistency_propagated():
+    """One RK4 step per communication step: the vehicle's w is the integral of its dw to
+    1.6e-11 rad/s only; the navigator's errors are that inconsistency, propagated
+    (consistency.py). Measured residuals: rate 0.9 %, velocity 3 %, position 6 %
+    (the vehicle's own position round-off), attitude 36 % (its attitude-vs-rate
+    inconsistency, not in the prediction)."""
+    run = chain.run_in_process(10.0, H, substeps=1)
+    ratios, predicted = _residual_ratios(run)
+    assert predicted["rate"] > 1e-11                       # rad/s: the vehicle's inconsistency
+    assert ratios["rate"] < 0.03 and ratios["velocity"] < 0.1 and ratios["position"] < 0.15
+    assert ratios["attitude"] < 0.6
+    e = chain.peak_errors(run)
+    assert 1e-8 < e["velocity"] < 1e-7 and e["position"] < 1e-6        # m/s, m
+
+
+@pytest.mark.slow
+def test_vehicle_errors_fall_as_the_fourth_power_of_its_step_to_the_navigators_floor():
+    """60 s: halving the vehicle's RK4 step divides the navigator's errors by ~16 (measured
+    15.5 in velocity, 15.7 in rate) while the propagated inconsistency explains them; at 8
+    steps the vehicle's share is below a tenth and the navigator is at its own level
+    (measured 1.9e-9 m/s, 1.4e-13 rad/s, 3.6e-12 rad: the built-in scenarios' level)."""
+    runs = {ss: chain.run_in_process(60.0, H, substeps=ss) for ss in (1, 2, 8)}
+    e = {ss: chain.peak_errors(r) for ss, r in runs.items()}
+    for c in ("velocity", "rate", "attitude"):
+        assert e[1][c] / e[2][c] > 10, (c, e)
+    ratios, _ = _residual_ratios(runs[1])
+    assert ratios["rate"] < 0.03 and ratios["velocity"] < 0.1 and ratios["position"] < 0.15
+    vehicle_share = consistency.peaks(consistency.propagate(runs[8]), chain.START_UP)
+    for c, level in (("velocity", 1e-8), ("rate", 1e-12), ("attitude", 1e-11)):
+        assert vehicle_share[c] < 0.1 * e[8][c] and e[8][c] < level, (c, e[8], vehicle_share)
