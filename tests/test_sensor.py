@@ -340,3 +340,30 @@ def test_state_rollback_and_a_fresh_instance_continue_bit_for_bit(built_fmus, se
         assert not other.messages(ERROR)
     finally:
         other.close()
+
+
+def test_an_unusable_state_is_refused_and_changes_nothing(built_fmus, sensor):
+    sc, t, readings, _, rows = scenario_kinematics("flight", 6)
+    sensor.init(**sensor_parameters(sc))
+    feed(sensor, rows, 0, 3)
+    state = sensor.fmu.getFMUstate()
+    blob = bytes(sensor.fmu.serializeFMUstate(state))
+    sensor.fmu.freeFMUstate(state)
+    nav = Host(built_fmus / "GGNavigator.fmu", "nav")
+    try:
+        nav.init()
+        s = nav.fmu.getFMUstate()
+        nav_blob = bytes(nav.fmu.serializeFMUstate(s))
+        nav.fmu.freeFMUstate(s)
+    finally:
+        nav.close()
+    assert blob.count(b"ZonalEarth") == 1
+    for bad, words in ((blob.replace(b"ZonalEarth", b"ZonalMoon!"), "do not build a sensor"),
+                       (nav_blob, "not of 'GGSensor'")):
+        n_log = len(sensor.log)
+        restored = sensor.fmu.deSerializeFMUstate(bad)
+        sensor.fmu.setFMUstate(restored)
+        sensor.fmu.freeFMUstate(restored)
+        assert any(words in m for m in sensor.messages(ERROR)[-1:]), sensor.log[n_log:]
+    assert feed(sensor, rows, 3) == [r + g for r, g in zip(
+        readings[3:].tolist(), scenario_kinematics("flight", 6)[3][3:, 6:9].tolist())]
