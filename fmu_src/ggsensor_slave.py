@@ -42,11 +42,13 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, String
 from pythonfmu.enums import Fmi2Status
 
 try:  # an exception escaping this module's import would make the instantiation fatal
+    import numpy as np
+
     import ggins
     from ggins import fmuslave, sensor
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
-    ggins = fmuslave = sensor = None
+    ggins = fmuslave = sensor = np = None
     _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
 
     class GGSlave(Fmi2Slave):
@@ -152,12 +154,15 @@ class GGSensor(GGSlave):
         v, s = self._rt.v, self._sensor
         self._dirty = False
         try:
-            readings, g = s.sample(self._t0 + self._k * s.dt, v[self._in0:self._in0 + self._nin])
+            # absurd finite inputs overflow: refused below with a logged message, so no
+            # numpy warning goes to the host's stderr
+            with np.errstate(over="ignore", invalid="ignore"):
+                readings, g = s.sample(self._t0 + self._k * s.dt, v[self._in0:self._in0 + self._nin])
             y = readings.tolist() + g.tolist()
             if not fmuslave.all_finite(y):
                 raise sensor.InputError("the readings are not finite (inputs out of any "
                                         "physical range?)")
-        except (sensor.InputError, ArithmeticError) as exc:
+        except (ValueError, ArithmeticError) as exc:     # sensor.InputError is a ValueError
             self._bad = str(exc)
             return
         self._bad = None

@@ -143,7 +143,13 @@ class Sensor:
         if not abs(norm - 1.0) <= QUATERNION_TOLERANCE:
             return (f"input quaternion q_w q_x q_y q_z = {qw!r} {qx!r} {qy!r} {qz!r} is not unit "
                     f"(|q| = {norm!r}; tolerance {QUATERNION_TOLERANCE:g})")
-        h = self.field.base.height(*u[0:3])
+        try:
+            h = self.field.base.height(*u[0:3])
+        except (ValueError, ArithmeticError):     # a math domain error far out of range
+            h = math.nan
+        if math.isnan(h):
+            return (f"input position r_x r_y r_z = {u[0]!r} {u[1]!r} {u[2]!r} m has no height "
+                    "above the reference surface (out of any physical range)")
         if not h >= self.min_height:
             return (f"input position r_x r_y r_z = {u[0]!r} {u[1]!r} {u[2]!r} m is inside the "
                     f"Earth: {h!r} m above the reference surface, below min_height = "

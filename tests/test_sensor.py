@@ -367,3 +367,56 @@ def test_an_unusable_state_is_refused_and_changes_nothing(built_fmus, sensor):
         assert any(words in m for m in sensor.messages(ERROR)[-1:]), sensor.log[n_log:]
     assert feed(sensor, rows, 3) == [r + g for r, g in zip(
         readings[3:].tolist(), scenario_kinematics("flight", 6)[3][3:, 6:9].tolist())]
+
+
+_EXTREME = [0.0, -0.0, 5e-324, 1e308, -1e308, math.inf, -math.inf, math.nan, 1.0, -1.0]
+
+
+@pytest.fixture(scope="module")
+def fuzz_sensor(built_fmus):
+    h = Host(built_fmus / "GGSensor.fmu", "fuzz-sensor")
+    h.init()
+    yield h
+    h.close()
+
+
+def test_any_input_gives_finite_readings_or_a_logged_refusal(fuzz_sensor):
+    """Random and extreme inputs around a valid state: never a crash; the readings are
+    finite and the step goes on, or they are NaN, a message is logged and the step is
+    discarded."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    sc, t, _, _, rows = scenario_kinematics("tumbling", 1)
+    h = fuzz_sensor
+    steps = [0]                                  # steps taken: the sensor's time is steps·H
+
+    @settings(max_examples=60, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(st.dictionaries(st.integers(0, 18), st.one_of(st.sampled_from(_EXTREME),
+                                                          st.floats(-1e9, 1e9)), max_size=4))
+    def check(changes):
+        u = list(rows[0])
+        for i, x in changes.items():
+            u[i] = x
+        h.set(sn.KINEMATIC_NAMES, u)
+        n = len(h.log)
+        y = h.get(OUTS)
+        status = h.step(steps[0] * H)
+        if all(map(math.isfinite, y)):
+            assert status == OK
+            steps[0] += 1
+        else:
+            assert all(math.isnan(x) for x in y) and status == DISCARD
+            assert {ERROR, DISCARD} <= {s for s, _ in h.log[n:]}
+
+    check()
+
+
+def test_a_position_out_of_any_range_is_refused_not_raised():
+    s = sn.build({})
+    u = [1e200, 0.0, 0.0] + [0.0] * 16
+    u[9] = 1.0
+    assert "no height" in s.problem(u)
+    u[0:3] = [4.2e7, 0.0, 0.0]                        # geostationary distance: fine
+    assert s.problem(u) is None
