@@ -45,6 +45,7 @@ try:  # an exception escaping this module's import would make the instantiation 
     import numpy as np
 
     import ggins
+    import ggins.earth
     from ggins import fmuslave, sensor
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
@@ -76,9 +77,6 @@ except Exception as _exc:  # noqa: BLE001
 _P, _I, _O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
 _FIXED, _CONT = Fmi2Variability.fixed, Fmi2Variability.continuous
 
-#: Input start values: at rest on the equator at Greenwich, body axes along ECEF
-#: (so the absolute rate is the Earth rate about z).
-_AT_REST = {"r_x": 6378137.0, "q_w": 1.0, "w_z": 7.292115e-5}
 
 
 class GGSensor(GGSlave):
@@ -102,9 +100,12 @@ class GGSensor(GGSlave):
         specs = [S(p.name, _P, _FIXED, p.default, p.unit, p.description)
                  for p in sensor.PARAMETERS]
         whats = {p: (unit, what) for p, unit, what in sensor.KINEMATIC_GROUPS}
+        # Input start values: at rest on the equator at Greenwich, body axes along ECEF
+        # (so the absolute rate is the Earth rate about z).
+        at_rest = {"r_x": ggins.earth.WGS84_A, "q_w": 1.0, "w_z": ggins.earth.OMEGA_E}
         for name in sensor.KINEMATIC_NAMES:
             unit, what = whats[name.split("_")[0]]
-            specs.append(S(name, _I, _CONT, _AT_REST.get(name, 0.0), unit,
+            specs.append(S(name, _I, _CONT, at_rest.get(name, 0.0), unit,
                            f"{what}, component {name[-1]} [{unit}]; the value at the current time"))
         for name in ggins.INPUT_NAMES:
             specs.append(S(name, _O, _CONT, 0.0, "m/s2", fmuslave.reading_description(name)

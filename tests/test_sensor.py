@@ -420,3 +420,12 @@ def test_a_position_out_of_any_range_is_refused_not_raised():
     assert "no height" in s.problem(u)
     u[0:3] = [4.2e7, 0.0, 0.0]                        # geostationary distance: fine
     assert s.problem(u) is None
+
+
+def test_default_fmu_reads_the_rest_state_at_the_equator(sensor):
+    sensor.init()
+    y = sensor.get(OUTS)
+    g = np.array(y[18:21])
+    assert abs(np.linalg.norm(g) - 9.780) < 1e-2 and g[0] < 0           # m/s², down is -x
+    assert np.abs(np.array(y[:18]).reshape(6, 3) + g).max() < 1e-6     # at rest: f = -g
+    assert sensor.step(0.0) == OK and not sensor.messages(1)
