@@ -138,7 +138,7 @@ class GGSensor(GGSlave):
         return root
 
     def _build(self):
-        self._sensor, self._dirty = None, True
+        self._sensor, self._dirty, self._bad = None, True, None
         p, problem = self._finite_params()
         if problem is not None:
             return problem
