@@ -7,10 +7,21 @@
     ggins scenarios
     ggins errors ...
 
-Exit status: 0 success; 1 an ``[expect]`` bound exceeded, a run that failed, or
-FMUs that do not validate; 2 a usage or scenario error (message on stderr, no
-traceback); 130 interrupted (Ctrl-C; partial results are kept, marked as such).
-Set ``GGINS_DEBUG=1`` to get the traceback of an unexpected internal error.
+Exit status (the same for every subcommand):
+
+    0    success: the run completed and its ``[expect]`` bounds were met, or not
+         applied (an overridden --duration or --step, said in one line), or absent
+    1    a check failed: an ``[expect]`` bound exceeded, an FMU that does not
+         validate, a Monte-Carlo spread out of its bounds
+    2    bad input: usage, a scenario file, an option value (one line on stderr
+         naming what and where, no traceback)
+    3    a run that could not complete: an FMU or the navigator refused to go on
+         (partial results are kept, marked as such), or an internal error
+    130  interrupted (Ctrl-C; partial results are kept, marked as such)
+
+A closed standard output (``ggins run | head -1``) is not an error: the rest of
+the output is dropped, the run goes on, and the status is what it would have
+been. Set ``GGINS_DEBUG=1`` to get the traceback of an unexpected internal error.
 """
 
 from __future__ import annotations
@@ -22,7 +33,7 @@ import sys
 import traceback
 from pathlib import Path
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 
 class UsageError(Exception):
@@ -35,6 +46,18 @@ def _err(msg: str) -> None:
 
 def _note(msg: str) -> None:
     print(f"ggins: {msg}", file=sys.stderr)
+
+
+def say(*lines: str) -> None:
+    """Print to standard output. Once its reader has gone (a closed pipe, as in
+    ``ggins run | head -1``), drop the rest silently and carry on, so that the exit
+    status still tells the run's result."""
+    try:
+        print(*lines, sep="\n", flush=True)
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())       # later writes and the exit flush
+        os.close(devnull)
 
 
 def _fmu_dir(arg: str | None) -> Path:
@@ -52,12 +75,13 @@ def _build_fmus(fmu_dir: Path, models=None) -> dict[str, Path]:
 
 
 def _ensure_fmus(fmu_dir: Path) -> None:
-    """Build the FMUs that are missing or stale (and refresh the system files)."""
+    """Build the FMUs that are missing or stale (and refresh the system files); the
+    note names the folder absolutely, wherever the command was run from."""
     from ggins import fmubuild
     try:
-        fmubuild.ensure_fmus(fmu_dir, note=_note)
+        fmubuild.ensure_fmus(fmu_dir.resolve(), note=_note)
     except OSError as exc:
-        raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
+        raise UsageError(f"cannot build the FMUs into {fmu_dir.resolve()}: {exc}") from None
 
 
 # --------------------------------------------------------------------------- #
@@ -65,7 +89,8 @@ def _ensure_fmus(fmu_dir: Path) -> None:
 # --------------------------------------------------------------------------- #
 
 def cmd_run(args) -> int:
-    from ggins import cosim, report
+    from ggins import cosim, report, timegrid
+    from ggins.results import ROW_BYTES, sidecar_path
     from ggins.scenario import ScenarioError, load
 
     try:
@@ -74,10 +99,7 @@ def cmd_run(args) -> int:
                          record_interval=args.record_interval)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
-    if sc.n_steps < 1:
-        raise UsageError(f"the duration ({sc.duration:g} s) is shorter than one step "
-                         f"({sc.step:g} s)")
-    out = Path(args.out) if args.out else Path("runs") / sc.name
+    out = (Path(args.out) if args.out else Path("runs") / sc.name).resolve()
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -91,10 +113,13 @@ def cmd_run(args) -> int:
     mode = "in-process" if args.in_process else "fmu"
     fmu_dir = None
     if mode == "fmu":
-        fmu_dir = _fmu_dir(args.fmu_dir)
+        fmu_dir = _fmu_dir(args.fmu_dir).resolve()
         _ensure_fmus(fmu_dir)
-    _note(f"running {sc.name} ({mode}): {sc.duration:g} s at h = {sc.step:g} s, "
-          f"{sc.n_steps} steps")
+    rows = sc.n_steps // sc.record_every + 1 + (sc.n_steps % sc.record_every > 0)
+    _note(f"running {sc.name} ({mode}): {timegrid.text(sc.duration)} s at h = "
+          f"{timegrid.text(sc.step)} s, {sc.n_steps} steps; a row every "
+          f"{timegrid.text(sc.record_interval)} s ({rows} rows, about "
+          f"{rows * ROW_BYTES / 1e6:.2g} MB) into {out}")
     try:
         res = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir,
                         progress=False if args.no_progress else None)
@@ -106,48 +131,45 @@ def cmd_run(args) -> int:
         partial = out / "results.csv.partial"
         if partial.exists():
             _note(f"partial results (marked as such): {partial}")
-        return EXIT_FAIL
+        return EXIT_RUN_FAILED
     cosim.write_scenario_copy(sc, out)
 
-    table = report.error_table(res.summary)
-    header = (f"{sc.name}: {res.status}, {res.summary.steps} steps to t = "
-              f"{res.summary.t_end:g} s, {res.wall_time:.1f} s wall ({mode})")
-    print(header)
-    print(table)
-    (out / "summary.txt").write_text(header + "\n" + table + "\n", encoding="utf-8")
-
+    verdict = res.verdict()
     bounds = sc.expect.bounds()
+    header = (f"{sc.name}: {res.status}, {res.summary.steps} steps to t = "
+              f"{timegrid.text(res.summary.t_end)} s at h = {timegrid.text(sc.step)} s, "
+              f"{res.wall_time:.1f} s wall ({mode})")
+    text = "\n".join([header, report.table_notes(res.summary), "",
+                      report.error_table(res.summary, bounds, verdict)])
+    say(text)
+    (out / "summary.txt").write_text(text + "\n", encoding="utf-8")
     if not args.no_plot:
-        png = report.plot_errors(res.results_path, out / "errors.png", sc.name, bounds=bounds)
+        png = report.plot_errors(res.results_path, out / "errors.png", sc, verdict)
     if args.junit:
         report.write_junit(args.junit, res)
 
     if not res.complete:
         _note(f"interrupted: partial results in {res.results_path}")
         return EXIT_INTERRUPTED
-    print(f"results: {res.results_path}")
+    say(f"results: {res.results_path} (and {sidecar_path(res.results_path).name})")
     if not args.no_plot:
-        print(f"plot:    {png}")
+        say(f"plot:    {png}")
     if args.junit:
-        print(f"junit:   {args.junit}")
-    if bounds and not res.bounds_checked():
-        _note(f"the [expect] bounds apply from t = {sc.expect.after:g} s, after the end of "
-              f"this run: not checked")
-        return EXIT_OK
-    violations = res.violations()
-    if violations:
-        for v in violations:
+        say(f"junit:   {Path(args.junit).resolve()}")
+    if verdict.failed:
+        for v in verdict.violations:
             print(f"FAIL [expect] {v}", file=sys.stderr)
         return EXIT_FAIL
-    if bounds:
-        print(f"all {len(bounds)} [expect] bounds met")
+    if verdict.state != "none":
+        say(f"[expect] {verdict.state}: {verdict.reason}" if verdict.state != "met"
+            else f"[expect] {verdict.reason}")
     return EXIT_OK
 
 
 def cmd_build(args) -> int:
     out = _fmu_dir(args.out)
     for p in _build_fmus(out).values():
-        print(f"built {p}")
+        say(f"built {p.resolve()}")
     if not args.no_systems:
         from ggins.systems import write_systems
         try:
@@ -156,7 +178,7 @@ def cmd_build(args) -> int:
             raise UsageError(f"cannot write the system descriptions into {out}: {exc}") \
                 from None
         for p in written.values():
-            print(f"wrote {p}")
+            say(f"wrote {p.resolve()}")
     return EXIT_OK
 
 
@@ -175,11 +197,9 @@ def cmd_validate(args) -> int:
         problems = validate_fmu(str(path))
         if problems:
             bad += 1
-            print(f"{path}: {len(problems)} problem(s)")
-            for p in problems:
-                print(f"  - {p}")
+            say(f"{path}: {len(problems)} problem(s)", *(f"  - {p}" for p in problems))
         else:
-            print(f"{path}: valid")
+            say(f"{path}: valid")
     return EXIT_FAIL if bad else EXIT_OK
 
 
@@ -189,7 +209,7 @@ def cmd_scenarios(args) -> int:
     width = max(len(n) for n in items)
     for name, desc in items.items():
         mark = " (default)" if name == DEFAULT_SCENARIO else ""
-        print(f"{name.ljust(width)}  {desc}{mark}")
+        say(f"{name.ljust(width)}  {desc}{mark}")
     return EXIT_OK
 
 
@@ -233,8 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="co-simulate a scenario (default: flight)",
                        description="Co-simulate a scenario through the FMUs (built if missing "
-                                   "or stale), print final and peak errors, write the results "
-                                   "file and a plot into DIR.")
+                                   "or stale), print the final, peak and start-up errors, and "
+                                   "write results.csv, results.json and errors.png into DIR. "
+                                   "Exit status: 0 ok, 1 an [expect] bound exceeded, 2 bad "
+                                   "input, 3 the run failed, 130 interrupted.")
     r.add_argument("scenario", nargs="?", default=None, metavar="SCENARIO",
                    help="shipped scenario name (see 'ggins scenarios') or a .toml file; "
                         "default: flight")
@@ -255,10 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
     r.set_defaults(func=cmd_run)
 
-    b = sub.add_parser("build", help="build GGNavigator.fmu and GGTruth.fmu")
+    b = sub.add_parser("build", help="build GGNavigator.fmu and GGTruth.fmu, and the OSP, "
+                       "SSP and container-FMU (GGSystem.fmu) files of the system")
     b.add_argument("--out", metavar="DIR", help="output folder (default: build/fmu)")
     b.add_argument("--no-systems", action="store_true",
-                   help="only the two FMUs (no OSP/SSP/container files)")
+                   help="only the two FMUs (no OSP, SSP or container files)")
     b.set_defaults(func=cmd_build)
 
     v = sub.add_parser("validate", help="validate the built FMUs with fmpy")
@@ -268,8 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=cmd_scenarios)
 
-    sub.add_parser("errors", help="error analysis: the seed's eqs. 15-16 against the "
-                   "nonlinear navigator ('ggins errors --help')", add_help=False)
+    sub.add_parser("errors", help="error analysis: the paper's eqs. 15-16 against the "
+                   "nonlinear navigator, on body-parallel axes ('ggins errors --help')",
+                   add_help=False)
     return p
 
 
@@ -295,14 +319,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         _note("interrupted")
         return EXIT_INTERRUPTED
-    except BrokenPipeError:
-        return EXIT_FAIL
     except Exception as exc:               # a bug, not a user error: one line unless asked
         if os.environ.get("GGINS_DEBUG"):
             traceback.print_exc()
         _err(f"internal error: {type(exc).__name__}: {exc} (set GGINS_DEBUG=1 for the "
              f"traceback)")
-        return EXIT_FAIL
+        return EXIT_RUN_FAILED
 
 
 if __name__ == "__main__":

@@ -13,8 +13,8 @@ Two interchangeable pairs run through ONE loop (:func:`_loop`):
 
 Jacobi semantics, standard FMI: at t_k every output is read (truth readings
 and true state at t_k, navigator state at t_k), the readings are set as the
-navigator's inputs (the reading at t_k, seed eq. 6), then both FMUs step from
-t_k to t_k + h. The navigator's initial-state parameters are the truth's state
+navigator's inputs (the reading at t_k, eq. 6 of Tsai 1998), then both FMUs step
+from t_k to t_k + h. The navigator's initial-state parameters are the truth's state
 after initialisation plus the scenario's injected errors
 (:func:`initial_nav_parameters`).
 
@@ -22,7 +22,9 @@ Every step's truth and navigation state goes to a
 :class:`ggins.results.ResultsWriter`: peaks and finals over every step, rows
 written every ``record_every`` steps, streamed in batches (memory flat in
 duration). Ctrl-C stops cleanly between steps and leaves a marked partial
-file (status ``"interrupted"``).
+file (status ``"interrupted"``). The sidecar ``results.json`` records the
+scenario, the settings, the versions, the statistics and the ``[expect]``
+verdict (:meth:`RunResult.verdict`).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import contextlib
 import ctypes
 import dataclasses
 import math
+import platform
 import shutil
 import signal
 import sys
@@ -43,8 +46,9 @@ from typing import Callable
 
 import numpy as np
 
-from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__
-from ggins.results import EXPECT_CHANNEL, ResultsWriter, Summary
+from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__, timegrid
+from ggins.channels import EXPECT_CHANNEL
+from ggins.results import STARTUP_REPORTS, ResultsWriter, Summary, write_sidecar
 from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
 
@@ -59,19 +63,35 @@ class CosimError(RuntimeError):
 
 @dataclasses.dataclass
 class Violation:
-    """An ``[expect]`` bound exceeded by a peak error."""
+    """An ``[expect]`` bound exceeded by a peak error (the peak of ggins.results)."""
 
     name: str          # position, velocity, gravity, attitude, rate
     channel: str       # err_r, ...
     bound: float
-    peak: float        # over t >= after
+    peak: float
     t_peak: float
-    after: float = 0.0
 
     def __str__(self) -> str:
-        window = f" (over t >= {self.after:g} s)" if self.after > 0 else ""
-        return (f"peak {self.name} error {self.peak:.3e} at t = {self.t_peak:.2f} s{window} "
+        return (f"peak {self.name} error {self.peak:.3e} at t = {self.t_peak:.2f} s "
                 f"exceeds the bound {self.bound:.3e} ({self.channel})")
+
+
+@dataclasses.dataclass
+class Verdict:
+    """What a scenario's ``[expect]`` bounds say about a run.
+
+    state: "met", "failed", "not applied" (the run overrides the duration or step
+    the bounds were written for), "not checked" (the run stopped, or ended within
+    the start-up) or "none" (the scenario has no bounds).
+    """
+
+    state: str
+    reason: str = ""
+    violations: list[Violation] = dataclasses.field(default_factory=list)
+
+    @property
+    def failed(self) -> bool:
+        return self.state == "failed"
 
 
 @dataclasses.dataclass
@@ -92,22 +112,61 @@ class RunResult:
     def complete(self) -> bool:
         return self.summary.complete
 
-    def bounds_checked(self) -> bool:
-        """False when the run ended before the window of the bounds (t >= after) began."""
-        return self.summary.t_end >= self.summary.window_start
-
     def violations(self) -> list[Violation]:
-        """[expect] bounds exceeded by the window peaks (a NaN error always exceeds)."""
+        """[expect] bounds exceeded by the peaks (a NaN error always exceeds)."""
         out = []
-        after = self.summary.window_start
         for name, bound in self.scenario.expect.bounds().items():
             ch = EXPECT_CHANNEL[name]
             s = self.summary.stats[ch]
-            if math.isnan(s.wpeak) and math.isnan(s.t_wpeak):
-                continue          # no step in the window t >= after: nothing to check
-            if not s.wpeak <= bound:
-                out.append(Violation(name, ch, bound, s.wpeak, s.t_wpeak, after))
+            if not s.peak <= bound:
+                out.append(Violation(name, ch, bound, s.peak, s.t_peak))
         return out
+
+    def verdict(self) -> Verdict:
+        """The ``[expect]`` verdict of this run (see :class:`Verdict`)."""
+        sc = self.scenario
+        if not sc.expect.bounds():
+            return Verdict("none", "the scenario has no [expect] bounds")
+        if not self.complete:
+            return Verdict("not checked", f"the run did not complete ({self.status})")
+        if not sc.bounds_hold:
+            w = sc.written
+            changed = ", ".join(f"--{k} {timegrid.text(v)}" for k, v in sc.overrides.items()
+                                if k in ("duration", "step"))
+            return Verdict("not applied",
+                           f"the [expect] bounds hold for {timegrid.text(w.duration)} s at "
+                           f"h = {timegrid.text(w.step)} s; this run has {changed}")
+        if not self.summary.has_peaks:
+            return Verdict("not checked", f"the run ended within the start-up (the first "
+                           f"{STARTUP_REPORTS} reports), before any peak")
+        violations = self.violations()
+        if violations:
+            return Verdict("failed", "; ".join(map(str, violations)), violations)
+        return Verdict("met", f"all {len(sc.expect.bounds())} bounds met")
+
+    def write_sidecar(self, started: float, fmu_dir: Path | None = None) -> Path:
+        """Write results.json for this run (see ggins.results); started [s since the epoch]."""
+        sc, verdict, stats = self.scenario, self.verdict(), self.summary.stats
+
+        def bound(name, value):
+            s = stats[EXPECT_CHANNEL[name]]
+            return {"channel": EXPECT_CHANNEL[name], "bound": value,
+                    "peak": None if math.isnan(s.peak) else s.peak, "met": bool(s.peak <= value)}
+
+        return write_sidecar(
+            self.results_path, self.summary,
+            scenario={"name": sc.name, "description": sc.description, "source": sc.source,
+                      "text": sc.text},
+            settings={"mode": self.mode, "duration": sc.duration, "step": sc.step,
+                      "record_interval": sc.record_interval, "record_every": sc.record_every,
+                      "steps": sc.n_steps, "overrides": sc.overrides,
+                      "written": dataclasses.asdict(sc.written),
+                      "fmu_dir": None if fmu_dir is None else str(Path(fmu_dir).resolve())},
+            versions=_versions(self.mode, fmu_dir),
+            started=time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started)),
+            wall_time=self.wall_time,
+            expect={"verdict": verdict.state, "reason": verdict.reason,
+                    "bounds": {n: bound(n, v) for n, v in sc.expect.bounds().items()}})
 
 
 # --------------------------------------------------------------------------- #
@@ -417,9 +476,9 @@ def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
     every = 1000
     k = 0
     while k < n_steps:
-        t = k * h                           # exact, no accumulated round-off
+        t = k * h                           # no accumulated round-off
         y, x = tread()                      # readings and true state at t_k
-        add(k, t, x, nread())               # navigator state at t_k
+        add(k, x, nread())                  # navigator state at t_k
         nset(y)                             # the reading at t_k (standard semantics)
         tstep(t, h)
         nstep(t, h)
@@ -431,7 +490,7 @@ def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
         if bar is not None and k % every == 0:
             bar.update(every)
     y, x = tread()
-    add(k, k * h, x, nread())               # the state after the last step
+    add(k, x, nread())                      # the state after the last step
     if bar is not None:
         bar.update(k % every)
     return k
@@ -451,16 +510,14 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
     callback : called as callback(k, t) after every step (tests use it to
         interrupt: raising KeyboardInterrupt or sending SIGINT stops the run
         like Ctrl-C).
-    Returns a RunResult. status "interrupted" means Ctrl-C: the results file
-    keeps its ``.partial`` name. Other failures raise CosimError after the
-    partial file is closed and marked.
+    Returns a RunResult, whose results.json sidecar is written. status
+    "interrupted" means Ctrl-C: the results file keeps its ``.partial`` name.
+    Other failures raise CosimError after the partial file is closed and marked.
     """
     if mode not in ("fmu", "in-process"):
         raise ValueError(f"mode must be 'fmu' or 'in-process', got {mode!r}")
     h = float(scenario.step)
     n_steps = scenario.n_steps
-    if n_steps < 1:
-        raise CosimError(f"duration {scenario.duration} s is shorter than one step ({h} s)")
     out = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="ggins-run-"))
     started = time.time()
 
@@ -484,13 +541,7 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
             except ValueError as exc:
                 raise CosimError(f"navigator refused its initial state: {exc}") from None
 
-        meta = {"scenario": scenario.name, "description": scenario.description,
-                "source": scenario.source, "mode": mode, "ggins_version": __version__,
-                "step": repr(h), "duration": repr(scenario.duration), "steps": n_steps,
-                "record_every": scenario.record_every,
-                "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started))}
-        writer = ResultsWriter(out / results_name, meta, scenario.record_every, chunk,
-                               window_start=scenario.expect.after)
+        writer = ResultsWriter(out / results_name, h, scenario.record_every, chunk)
         if progress is None:
             progress = sys.stderr.isatty() and n_steps >= 20000
         bar = None
@@ -511,19 +562,43 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
         if stop.stop:
             where = f"after {taken} of {n_steps} steps" if taken >= 0 else "during a step"
             summary = writer.abort("interrupted", f"stopped by the user (Ctrl-C) {where}")
-            return RunResult(scenario, mode, writer.partial_path, summary,
-                             time.time() - started)
-        summary = writer.finish()
-        return RunResult(scenario, mode, writer.path, summary, time.time() - started)
+            result = RunResult(scenario, mode, writer.partial_path, summary,
+                               time.time() - started)
+        else:
+            summary = writer.finish()
+            result = RunResult(scenario, mode, writer.path, summary, time.time() - started)
+        result.write_sidecar(started=started, fmu_dir=fmu_dir)
+        return result
     except BaseException as exc:
         if writer is not None and not writer.closed:
-            writer.abort("failed", str(exc) if isinstance(exc, CosimError)
-                         else f"{type(exc).__name__}: {exc}")
+            summary = writer.abort("failed", str(exc) if isinstance(exc, CosimError)
+                                   else f"{type(exc).__name__}: {exc}")
+            RunResult(scenario, mode, writer.partial_path, summary,
+                      time.time() - started).write_sidecar(started=started, fmu_dir=fmu_dir)
         raise
     finally:
         for part in (nav, truth):
             if part is not None:
                 part.close()
+
+
+def _versions(mode: str, fmu_dir: Path | None) -> dict[str, str | None]:
+    """Versions of what made the numbers: ggins, Python, numpy, fmpy, pythonfmu and,
+    through the FMUs, their build ids."""
+    from importlib import metadata
+
+    out: dict[str, str | None] = {"ggins": __version__, "python": platform.python_version(),
+                                  "platform": platform.platform()}
+    for dist in ("numpy", "fmpy", "pythonfmu"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    if mode == "fmu" and fmu_dir is not None:
+        from ggins.fmubuild import SLAVES, fmu_build_id
+        for model in SLAVES:
+            out[f"{model}.fmu build id"] = fmu_build_id(Path(fmu_dir) / f"{model}.fmu")
+    return out
 
 
 def write_scenario_copy(scenario: Scenario, out: str | Path) -> Path:
@@ -534,5 +609,5 @@ def write_scenario_copy(scenario: Scenario, out: str | Path) -> Path:
     return path
 
 
-__all__ = ["run", "RunResult", "Violation", "CosimError", "initial_nav_parameters",
+__all__ = ["run", "RunResult", "Verdict", "Violation", "CosimError", "initial_nav_parameters",
            "truth_parameters", "write_scenario_copy", "NAV_INIT_NAMES"]

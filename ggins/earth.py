@@ -1,8 +1,13 @@
-"""WGS-84 constants and geodetic ↔ ECEF conversions.
+"""WGS-84 constants, geodetic ↔ ECEF conversions and the local-level frame.
 
 Geodetic latitude/longitude/height are outputs only; the navigator itself uses no
-Earth model (seed, eqs. 10-14). Vectorised functions work on arrays of any leading
-shape; ``ecef_to_geodetic_scalar`` is the plain-float path for the navigator step.
+Earth model (Tsai 1998, eqs. 10-14). Vectorised functions work on arrays of any
+leading shape; ``ecef_to_geodetic_scalar`` is the plain-float path for the
+navigator step.
+
+The local-level frame N (north, east, down) at a point is the geodetic one: down
+along the normal to the WGS-84 ellipsoid, north towards the pole in the meridian
+plane. ``C_en(lat, lon)`` projects it onto E: ``x_e = C_en @ x_n``.
 """
 import math
 
@@ -86,3 +91,20 @@ def ecef_to_geodetic_scalar(x, y, z):
     v = math.sqrt(d * d + (1.0 - e2) * z * z)
     z0 = b * b * z / (a * v)
     return math.atan2(z + ep2 * z0, p), math.atan2(y, x), u * (1.0 - b * b / (a * v))
+
+
+def C_en(lat, lon):
+    """Rotation matrix (..., 3, 3) projecting local-level NED axes at geodetic latitude
+    and longitude [rad] onto ECEF axes: its columns are north, east and down on E."""
+    lat, lon = np.broadcast_arrays(np.asarray(lat, float), np.asarray(lon, float))
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    north = np.stack([-sl * co, -sl * so, cl], axis=-1)
+    east = np.stack([-so, co, np.zeros_like(so)], axis=-1)
+    down = np.stack([-cl * co, -cl * so, -sl], axis=-1)
+    return np.stack([north, east, down], axis=-1)
+
+
+def schuler_frequency(g_e, r_e):
+    """ω₀ = √(|g|/|r|) [rad/s] from gravity g_e [m/s²] and position r_e [m] (..., 3) on
+    E axes: the paper's Schuler frequency (eq. 16; period 2π/ω₀ ≈ 84.4 min)."""
+    return np.sqrt(np.linalg.norm(g_e, axis=-1) / np.linalg.norm(r_e, axis=-1))

@@ -1,13 +1,17 @@
-"""Reports of a run: the error table, the PNG plot of errors against time, JUnit XML.
+"""Reports of a run: the error table, the plot of the errors against time, JUnit XML.
 
-The table reads the run's :class:`ggins.results.Summary`, the JUnit report its
-:class:`ggins.cosim.RunResult`; the plot reads the results file (its recorded
-rows, drawn as block maxima when there are many). Matplotlib is driven through
-the Agg backend (no screen needed).
+The table and the plot show the same channels (:data:`ROWS`) with the same
+statistics, those of :mod:`ggins.results`: the peak after the start-up, the
+start-up peak and the final value. r, v and g are on local-level axes at the true
+position, horizontal and vertical first, as in the paper's error analysis (Tsai
+1998, eqs. 15-16): horizontal errors bounded at the Schuler period, a vertical one
+that diverges as sh(√2·ω₀·t). Where it does, the plot shows the measured e-folding
+rate against √2·ω₀. Matplotlib is driven through the Agg backend (no screen needed).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -15,44 +19,154 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from ggins.results import ERROR_NORMS, EXPECT_CHANNEL, Summary, read_results
+from ggins import OUTPUT_NAMES, timegrid
+from ggins.channels import EXPECT_CHANNEL, QUANTITIES, float_floor
+from ggins.earth import schuler_frequency
+from ggins.results import STARTUP_REPORTS, Summary, read_results
 
-#: Most points drawn per curve; longer results are drawn as block maxima.
-_MAX_POINTS = 5000
+#: Per quantity, the channels of the table (and the plot's traces, marked True).
+ROWS = {
+    "r": [("err_r", "|δr|", True), ("err_r_h", "horizontal", True), ("err_r_n", "north", False),
+          ("err_r_e", "east", False), ("err_r_d", "down (vertical)", True)],
+    "v": [("err_v", "|δv|", True), ("err_v_h", "horizontal", True), ("err_v_n", "north", False),
+          ("err_v_e", "east", False), ("err_v_d", "down (vertical)", True)],
+    "g": [("err_g", "|δg|", True), ("err_g_h", "horizontal", True), ("err_g_n", "north", False),
+          ("err_g_e", "east", False), ("err_g_d", "down (vertical)", True)],
+    "att": [("err_att", "angle", True), ("err_att_n", "about north", True),
+            ("err_att_e", "about east", True), ("err_att_d", "about down", True)],
+    "w": [("err_w", "|δω|", True), ("err_w_body_x", "body x", True),
+          ("err_w_body_y", "body y", True), ("err_w_body_z", "body z", True)],
+}
 
-_LABELS = {"err_r": ("position", "|δr|"), "err_v": ("velocity", "|δv|"),
-           "err_g": ("gravity", "|δg|"), "err_att": ("attitude", "angle"),
-           "err_w": ("rate", "|δω|")}
+AXES_NOTE = ("r, v, g on local-level axes at the true position (north, east, down), "
+             "attitude as small angles about them, rate on body axes")
+
+_PRETTY_UNIT = {"m/s2": "m/s²"}
+_BOUND_OF = {ch: name for name, ch in EXPECT_CHANNEL.items()}
 
 
-def error_table(summary: Summary) -> str:
-    """Plain-text table of final and peak errors per channel (each norm, then its axes)."""
-    window = summary.window_start > 0
-    rows = [("channel", "unit", "final", "peak", "t_peak [s]")
-            + ((f"peak t>={summary.window_start:g}s", "t_peak [s]") if window else ())]
-    for ch, unit in ERROR_NORMS.items():
-        for name in (ch, *(f"{ch}_{a}" for a in "xyz")):
-            s = summary.stats[name]
-            label = f"{_LABELS[ch][0]} {_LABELS[ch][1]}" if name == ch else f"  {name[-1]}"
-            rows.append((label, unit, f"{s.final:+.3e}" if name != ch else f"{s.final:.3e}",
-                         f"{s.peak:.3e}", f"{s.t_peak:.2f}")
-                        + ((f"{s.wpeak:.3e}", f"{s.t_wpeak:.2f}") if window else ()))
+def unit_text(unit: str) -> str:
+    """A unit as a reader writes it (m/s2 → m/s²)."""
+    return _PRETTY_UNIT.get(unit, unit)
+
+
+def _bound_cell(channel: str, bounds: dict[str, float], verdict) -> str:
+    name = _BOUND_OF.get(channel)
+    if name not in bounds:
+        return ""
+    if verdict is None or verdict.state in ("not applied", "not checked"):
+        state = verdict.state if verdict is not None else ""
+    else:
+        state = "FAIL" if any(v.name == name for v in verdict.violations) else "met"
+    return f"≤ {bounds[name]:.0e} {state}".rstrip()
+
+
+def error_table(summary: Summary, bounds: dict[str, float] | None = None,
+                verdict=None) -> str:
+    """Plain-text table of final, peak and start-up errors per channel (:data:`ROWS`),
+    with the ``[expect]`` bound of a channel and whether it was met."""
+    bounds = bounds or {}
+    startup = f"start-up (t ≤ {timegrid.text(summary.startup_end)} s)"
+    rows = [("quantity", "channel", "unit", "final", "peak", "t_peak [s]", startup,
+             "[expect]" if bounds else "")]
+    for q, channels in ROWS.items():
+        what, unit = QUANTITIES[q]
+        for i, (ch, label, _) in enumerate(channels):
+            s = summary.stats[ch]
+            signed = i > 0 and not ch.endswith("_h")
+            rows.append((what if i == 0 else "", label, unit_text(unit),
+                         f"{s.final:+.3e}" if signed else f"{s.final:.3e}",
+                         f"{s.peak:.3e}", f"{s.t_peak:.2f}", f"{s.startup:.3e}",
+                         _bound_cell(ch, bounds, verdict)))
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = []
     for j, r in enumerate(rows):
-        lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w)
+        lines.append("  ".join(c.ljust(w) if i < 3 or i == 7 else c.rjust(w)
                                for i, (c, w) in enumerate(zip(r, widths))).rstrip())
         if j == 0:
-            lines.append("  ".join("-" * w for w in widths))
+            lines.append("  ".join("-" * w for w in widths).rstrip())
     return "\n".join(lines)
 
 
-def plot_errors(results_path: str | Path, png_path: str | Path, title: str = "",
-                bounds: dict[str, float] | None = None) -> Path:
-    """PNG of the error norms (log scale) and their components against time.
+def table_notes(summary: Summary) -> str:
+    """What the table's columns mean, in two lines."""
+    return (f"navigation − truth: {AXES_NOTE}.\n"
+            f"peak: the largest |error| after the start-up, the first {STARTUP_REPORTS} "
+            f"reports (t ≤ {timegrid.text(summary.startup_end)} s), whose largest is "
+            f"the start-up column.")
 
-    bounds : optional ``[expect]`` bounds {position: .., velocity: .., ...} drawn
-    as dashed lines on their channels.
+
+# --------------------------------------------------------------------------- divergence
+
+def efolding_rate(t: np.ndarray, x: np.ndarray, growth: float = 3.0) -> float | None:
+    """The e-folding rate [1/s] of |x(t)| over the second half of the record, when it
+    grows exponentially there: a least-squares line through ln|x| that rises by at
+    least ``growth`` (e-foldings) and fits it to 1 % of that rise. None otherwise."""
+    t, x = np.asarray(t, float), np.abs(np.asarray(x, float))
+    keep = (t >= t[-1] / 2) & (x > 0) & np.isfinite(x)
+    if keep.sum() < 10:
+        return None
+    tt, y = t[keep], np.log(x[keep])
+    slope, intercept = np.polyfit(tt, y, 1)
+    rise = slope * (tt[-1] - tt[0])
+    if rise < growth or np.abs(y - (slope * tt + intercept)).max() > 0.01 * rise:
+        return None
+    return float(slope)
+
+
+# --------------------------------------------------------------------------- the plot
+
+def instrument_text(errors) -> str:
+    """The gradiometer's errors in a few words: "ideal readings" or what is not ideal."""
+    parts = []
+    if errors.noise_psd:
+        parts.append(f"noise {errors.noise_psd:g} m/s²/√Hz, random seed {errors.seed}")
+    if errors.resolution:
+        parts.append(f"resolution {errors.resolution:g} m/s²")
+    if any(errors.bias):
+        parts.append(f"bias up to {max(map(abs, errors.bias)):g} m/s²")
+    if any(errors.scale):
+        parts.append(f"scale error up to {max(map(abs, errors.scale)):g}")
+    if errors.baseline_error:
+        parts.append(f"baseline error {errors.baseline_error:g} m")
+    return ", ".join(parts) or "ideal readings"
+
+
+def _time_axis(t_end: float) -> tuple[float, str]:
+    """(seconds per unit, unit) for a run of t_end seconds."""
+    if t_end > 5 * 3600:
+        return 3600.0, "h"
+    if t_end > 20 * 60:
+        return 60.0, "min"
+    return 1.0, "s"
+
+
+def _envelope(x: np.ndarray, block: int) -> np.ndarray:
+    """Max per block of rows (the whole run drawn in at most _MAX_POINTS points)."""
+    if block == 1:
+        return x
+    n = len(x) // block * block
+    head = x[:n].reshape(-1, block).max(axis=1)
+    return np.concatenate([head, x[n:].max(keepdims=True)]) if n < len(x) else head
+
+
+_MAX_POINTS = 5000
+_COLOURS = ("k", "tab:blue", "tab:red", "tab:green")
+
+
+def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
+                verdict=None) -> Path:
+    """PNG of the error channels of :data:`ROWS` against time, log scale, one panel per
+    quantity, drawing what the table reports.
+
+    Each trace is the recorded rows after the start-up, as block maxima when there
+    are many; a filled marker is the channel's peak (over every step) and a hollow
+    one its start-up peak; values at or below the float64 floor are drawn as the
+    floor (grey); identically zero channels are named "≡ 0" instead of drawn; an
+    ``[expect]`` bound is a dashed line on its channel. The title gives the
+    duration, step, instrument, random seed and verdict; long runs are drawn in
+    minutes or hours with the Schuler period marked; where the vertical position
+    diverges, its measured e-folding rate is drawn against √2·ω₀.
     """
     import matplotlib
     matplotlib.use("Agg", force=True)
@@ -60,58 +174,134 @@ def plot_errors(results_path: str | Path, png_path: str | Path, title: str = "",
 
     res = read_results(results_path)
     t = res["t"]
-    # Long runs: plot the envelope (max |error| per block of rows), not every row.
-    block = max(1, -(-len(t) // _MAX_POINTS))
+    h = float(res.info.get("settings", {}).get("step", t[1] - t[0] if len(t) > 1 else 1.0))
+    after = t > (STARTUP_REPORTS - 1) * h * (1 + 1e-9)
+    truth = np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES])
+    nav = np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
+    floors = float_floor(truth, nav)
+    block = max(1, -(-int(after.sum()) // _MAX_POINTS))
+    unit_s, tunit = _time_axis(float(t[-1]) if len(t) else 1.0)
+    ta = _envelope(t[after], block) / unit_s if after.any() else np.empty(0)
+    omega0 = float(schuler_frequency(truth[0, 6:9], truth[0, 0:3])) if len(t) else math.nan
+    bounds = scenario.expect.bounds() if scenario is not None else {}
 
-    def env(x):
-        x = np.abs(x)
-        if block == 1:
-            return x
-        n = len(x) // block * block
-        head = x[:n].reshape(-1, block).max(axis=1)
-        return np.concatenate([head, x[n:].max(keepdims=True)]) if n < len(x) else head
-
-    tt = t[::block] if block > 1 else t
-    fig, axs = plt.subplots(len(ERROR_NORMS), 1, figsize=(9, 11), sharex=True)
-    tiny = np.finfo(float).tiny
-    for ax, (ch, unit) in zip(axs, ERROR_NORMS.items()):
-        for a, color in zip("xyz", ("tab:red", "tab:green", "tab:blue")):
-            ax.semilogy(tt, np.maximum(env(res[f"{ch}_{a}"]), tiny), lw=0.6, color=color,
-                        alpha=0.6, label=a)
-        ax.semilogy(tt, np.maximum(env(res[ch]), tiny), lw=1.2, color="k",
-                    label=_LABELS[ch][1])
-        ax.set_ylabel(f"{_LABELS[ch][0]} [{unit}]")
+    fig, axs = plt.subplots(len(ROWS), 1, figsize=(11, 13), sharex=True)
+    for ax, (q, channels) in zip(axs, ROWS.items()):
+        what, unit = QUANTITIES[q]
+        floor = _envelope(floors[q][after], block) if after.any() else np.empty(0)
+        zero, drawn = [], []
+        for (ch, label, plotted), colour in zip([c for c in channels if c[2]], _COLOURS):
+            s = res.stats.get(ch)
+            if s is not None and s.peak == 0 and s.startup == 0:
+                zero.append(label)
+                continue
+            y = np.maximum(_envelope(np.abs(res[ch][after]), block), floor)
+            ax.semilogy(ta, y, lw=1.4 if colour == "k" else 0.9, color=colour, label=label)
+            drawn.append(y)
+            if s is not None and math.isfinite(s.peak):
+                ax.plot(s.t_peak / unit_s, max(s.peak, np.interp(s.t_peak / unit_s, ta, floor)),
+                        "o", color=colour, ms=5)
+                drawn.append([s.peak])
+            if s is not None and math.isfinite(s.startup) and s.startup > 0:
+                ax.plot(s.t_startup / unit_s, s.startup, "o", mfc="none", color=colour, ms=6)
+                drawn.append([s.startup])
+            if ch == "err_r_d" and after.sum() >= 10:
+                _draw_divergence(ax, t[after], res[ch][after], unit_s, omega0, colour)
+        if len(floor):
+            ax.semilogy(ta, floor, color="0.6", lw=0.8, ls="--", label="float64 floor")
+        name = _BOUND_OF_QUANTITY.get(q)
+        if name in bounds:
+            note = f" ({verdict.state})" if verdict is not None and verdict.state in (
+                "not applied", "not checked") else ""
+            ax.axhline(bounds[name], color="tab:red", ls="--", lw=1.0,
+                       label=f"[expect] {name} ≤ {bounds[name]:.0e}{note}")
+            drawn.append([bounds[name]])
+        if zero:
+            ax.plot([], [], " ", label=f"{', '.join(zero)} ≡ 0")
+        if drawn:
+            values = np.concatenate([np.ravel(d) for d in drawn])
+            values = values[np.isfinite(values) & (values > 0)]
+            if values.size:
+                ax.set_ylim(values.min() / 3, values.max() * 3)
+        else:
+            ax.text(0.5, 0.5, f"{what} errors ≡ 0 at every step", transform=ax.transAxes,
+                    ha="center", va="center")
+            ax.set_yticks([])
+        ax.set_ylabel(f"{what} [{unit_text(unit)}]")
         ax.grid(True, which="major", alpha=0.3)
-        finite = res[ch][np.isfinite(res[ch]) & (res[ch] > 0)]
-        bound = next((b for n, b in (bounds or {}).items() if EXPECT_CHANNEL[n] == ch), None)
-        if finite.size:
-            top = max(finite.max(), bound or 0.0)
-            ax.set_ylim(max(finite.min() / 3, top * 1e-40), top * 3)
-        if bound is not None:
-            ax.axhline(bound, color="tab:red", ls="--", lw=1.0, label="[expect]")
-        ax.legend(loc="lower right", fontsize=7, ncol=5)
-    axs[-1].set_xlabel("t [s]")
-    status = "" if res.complete else f"  [{res.status.upper()}]"
-    fig.suptitle((title or res.meta.get("scenario", "")) + status
-                 + f"\nnavigation − truth, {res.meta.get('mode', '')}, "
-                   f"h = {res.meta.get('step', '?')} s", fontsize=10)
-    fig.tight_layout()
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+    _mark_schuler(axs, omega0, unit_s, float(t[-1]) if len(t) else 0.0)
+    period = f"; Schuler period 2π/ω₀ = {2 * math.pi / omega0 / 60:.1f} min (dotted)" \
+        if math.isfinite(omega0) and omega0 > 0 else ""
+    axs[-1].set_xlabel(f"t [{tunit}]{period}")
+    fig.suptitle(_title(res, scenario, verdict), fontsize=9.5, x=0.02, ha="left")
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     png_path = Path(png_path)
     tmp = png_path.with_name(png_path.name + ".partial")
-    fig.savefig(tmp, dpi=110, format="png")
+    fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
     os.replace(tmp, png_path)
     return png_path
 
 
+_BOUND_OF_QUANTITY = {"r": "position", "v": "velocity", "g": "gravity", "att": "attitude",
+                      "w": "rate"}
+
+
+def _draw_divergence(ax, t, x, unit_s, omega0, colour) -> None:
+    """Where |x| grows exponentially, the fitted e^{λt} beside the paper's √2·ω₀."""
+    rate = efolding_rate(t, x)
+    if rate is None:
+        return
+    tail = t >= t[-1] / 2
+    c = np.log(np.abs(x[tail][-1])) - rate * t[tail][-1]
+    ax.semilogy(t[tail] / unit_s, np.exp(c + rate * t[tail]), ":", color="tab:orange", lw=2,
+                label=f"e-folding fit: λ = {rate:.4e} /s\n"
+                      f"√2·ω₀ = {math.sqrt(2) * omega0:.4e} /s "
+                      f"(ratio {rate / (math.sqrt(2) * omega0):.4f})")
+
+
+def _mark_schuler(axs, omega0: float, unit_s: float, t_end: float) -> None:
+    if not (math.isfinite(omega0) and omega0 > 0):
+        return
+    period = 2 * math.pi / omega0
+    for k in range(1, int(t_end // period) + 1):
+        for ax in axs:
+            ax.axvline(k * period / unit_s, color="0.4", ls=":", lw=1.0)
+
+
+def _title(res, scenario, verdict) -> str:
+    info = res.info
+    settings = info.get("settings", {})
+    name = info.get("scenario", {}).get("name", res.path.parent.name)
+    status = info.get("status", res.status)
+    dur = timegrid.text(settings["duration"]) if "duration" in settings else "?"
+    step = timegrid.text(settings["step"]) if "step" in settings else "?"
+    verdict_text = "" if verdict is None else {
+        "met": "[expect] bounds met", "failed": "[expect] FAILED: "
+        + ", ".join(v.name for v in verdict.violations),
+        "not applied": "[expect] bounds not applied (duration or step overridden)",
+        "not checked": "[expect] bounds not checked", "none": "no [expect] bounds",
+    }[verdict.state]
+    instrument = instrument_text(scenario.gradiometer.errors) if scenario is not None else ""
+    first = f"{name}: {status.upper() if status != 'complete' else status}, {dur} s at " \
+            f"h = {step} s ({settings.get('mode', '?')}); {instrument}"
+    return (f"{first}\n{verdict_text}\nnavigation − truth; {AXES_NOTE}; "
+            f"● peak, ○ start-up peak (first {STARTUP_REPORTS} reports)")
+
+
+# --------------------------------------------------------------------------- JUnit
+
 def write_junit(path: str | Path, result, suite: str | None = None) -> Path:
     """JUnit XML: one test case per ``[expect]`` bound, plus one for the run itself.
 
     ``result`` is a :class:`ggins.cosim.RunResult`. An exceeded bound is a
-    <failure>; a run that did not complete is an <error> on the run case.
+    <failure>; bounds not applied (an overridden duration or step) or not checked
+    are <skipped>; a run that did not complete is an <error> on the run case.
     """
     sc = result.scenario
     name = suite or f"ggins.{sc.name}"
+    verdict = result.verdict()
     cases = []
     run_case = ET.Element("testcase", classname=name, name="run completes",
                           time=f"{result.wall_time:.3f}")
@@ -120,17 +310,17 @@ def write_junit(path: str | Path, result, suite: str | None = None) -> Path:
                             message=f"run {result.status}: {result.summary.reason}")
         err.text = f"partial results: {result.results_path}"
     cases.append(run_case)
-    violations = {v.name: v for v in result.violations()}
-    after = result.summary.window_start
-    window = f" over t >= {after:g} s" if after > 0 else ""
+    violations = {v.name: v for v in verdict.violations}
     for bound_name, bound in sc.expect.bounds().items():
         ch = EXPECT_CHANNEL[bound_name]
         s = result.summary.stats[ch]
         case = ET.Element("testcase", classname=name,
                           name=f"peak {bound_name} error <= {bound:g}", time="0")
-        text = (f"{ch}: peak{window} {s.wpeak!r} at t = {s.t_wpeak!r} s, bound {bound!r} "
-                f"(peak over every step {s.peak!r} at t = {s.t_peak!r} s)")
-        if bound_name in violations:
+        text = (f"{ch}: peak {s.peak!r} at t = {s.t_peak!r} s, bound {bound!r} "
+                f"(start-up peak {s.startup!r} at t = {s.t_startup!r} s, not bounded)")
+        if verdict.state in ("not applied", "not checked"):
+            ET.SubElement(case, "skipped", message=verdict.reason)
+        elif bound_name in violations:
             f = ET.SubElement(case, "failure", type="BoundExceeded",
                               message=str(violations[bound_name]))
             f.text = text
@@ -153,12 +343,14 @@ def write_junit_error(path: str | Path, scenario, message: str) -> Path:
 def _write_suite(path: str | Path, name: str, cases: list, wall_time: float,
                  properties: dict[str, str] | None = None) -> Path:
     """One <testsuite> of ``cases`` in a <testsuites>, counts filled in, written to path."""
-    failures = str(sum(1 for c in cases if c.find("failure") is not None))
-    errors = str(sum(1 for c in cases if c.find("error") is not None))
+    def count(tag):
+        return str(sum(1 for c in cases if c.find(tag) is not None))
+
+    failures, errors, skipped = count("failure"), count("error"), count("skipped")
     suites = ET.Element("testsuites", name="ggins", tests=str(len(cases)),
-                        failures=failures, errors=errors)
+                        failures=failures, errors=errors, skipped=skipped)
     ts = ET.SubElement(suites, "testsuite", name=name, tests=str(len(cases)),
-                       failures=failures, errors=errors, skipped="0",
+                       failures=failures, errors=errors, skipped=skipped,
                        time=f"{wall_time:.3f}",
                        timestamp=time.strftime("%Y-%m-%dT%H:%M:%S", time.gmtime()))
     if properties:

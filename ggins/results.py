@@ -1,184 +1,179 @@
-"""Results files: streamed CSV of truth, navigation and error channels.
+"""Results files: ``results.csv`` (the recorded rows) and ``results.json`` (what the run
+was and what it found).
 
-A run writes ``<name>.csv.partial`` while it goes, in batches, so memory does
-not grow with duration. On completion a footer ``# status: complete`` is
-written and the file is renamed to ``<name>.csv``. A run that is interrupted
-(Ctrl-C) or fails keeps the ``.partial`` name and gets a footer
-``# status: partial (...)`` saying why: readable, and never mistaken for a
-complete result.
+results.csv
+    One header row, then numbers only, so a plain ``pandas.read_csv(path)`` opens it.
+    Each header is ``name [unit]`` and each name carries its frame
+    (:mod:`ggins.channels`): ``t [s]``, the true and the navigated state
+    (``truth_r_ecef_x [m]`` … ``nav_h [m]``), then the error channels
+    (``err_r_n [m]``, ``err_r_h [m]``, ``err_r_ecef_x [m]``, …).
+Times
+    t_k = k·h, each written as the double nearest the exact decimal k·h
+    (:func:`ggins.timegrid.times`): 0.3, never 0.30000000000000004, and read back
+    exactly.
+Float format and size
+    Times and states in the shortest text that reads back to the same double (up to
+    17 significant digits: a position of 6.4e6 m keeps its 1e-9 m); error channels to
+    7 significant digits. A row is about 1.2 kB, so the file grows by about 12 kB per
+    second of run at the shipped record interval of 0.1 s: 7 MB for the 600 s flight,
+    43 MB for an hour. The record interval (the scenario's ``record_interval``, or
+    ``ggins run --record-interval``) is the size control; it changes no statistic, as
+    peaks and finals are taken over every step.
+results.json
+    The sidecar: the scenario (with its text), the settings, the versions, the frames
+    and the columns (unit, frame, meaning), the status, and per channel the final
+    value, the peak and the start-up peak; the ``[expect]`` verdict.
+Status
+    The CSV is written as ``results.csv.partial`` while the run goes, streamed in
+    batches (memory does not grow with duration), and renamed to ``results.csv`` only
+    when the run completes. A run interrupted (Ctrl-C) or failed keeps the
+    ``.partial`` name, and its sidecar says why.
 
-File layout (numbers as Python's repr: shortest text, round-trip exact)::
-
-    # ggins results v1
-    # scenario: flight
-    # <key>: <value>               (run metadata)
-    # units: s,m,m,...             (one per column)
-    t,truth_r_x,...,nav_r_x,...,err_r,err_v,...
-    0,...
-    ...
-    # status: complete | partial (<interrupted|failed>: <reason>)
-    # stat <channel> final=<v> peak=<v> t_peak=<s> wpeak=<v> t_wpeak=<s>
-                                   (peak over EVERY step; wpeak over t >= window_start)
-
-Error channels (navigation − truth), computed for every step:
-    err_r, err_v, err_g [m, m/s, m/s²]: norms of δr, δv, δg (ECEF axes);
-    err_att [rad]: angle of the rotation from true to navigated attitude;
-    err_w [rad/s]: norm of δω (body axes);
-    err_r_x.. err_g_z: ECEF components; err_att_x..z: rotation vector φ with
-    q_nav = q_true ⊗ exp(φ/2) (body axes); err_w_x..z: body components.
-Peaks are of the absolute value; finals keep the sign. Besides the peak over
-every step, a *window* peak over t >= ``window_start`` is kept: ``[expect]``
-bounds may leave out the navigator's start-up (its first reports are
-extrapolations from fewer samples than its order needs, O(h²) at t = h).
+The peak (one definition, used by the table, the plot and ``[expect]``)
+    The largest |value| of a channel over every step after the start-up, and the
+    time it occurs; NaN counts as the largest. The start-up is the first
+    :data:`STARTUP_REPORTS` reports, t = 0 … 5h: the navigator's first reports are
+    extrapolations from fewer samples than its order needs (``ggins.navigator``).
+    The start-up peak is kept and reported beside the peak, never mixed into it.
+    Finals keep their sign.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 from pathlib import Path
 from typing import Iterable
 
 import numpy as np
 
-from ggins import OUTPUT_NAMES
-from ggins.rotation import quat_multiply
+from ggins import OUTPUT_NAMES, timegrid
+from ggins.channels import CHANNELS, FRAMES, INDEX, NAMES, Channel, error_channels, \
+    state_columns
+from ggins.navigator import ORDER
 
-FORMAT = "ggins results v1"
+#: Bytes per row of results.csv, for estimates (measured: see the module docstring).
+ROW_BYTES = 1150
 
-_UNITS = dict(r="m", v="m/s", g="m/s2", w="rad/s", q="1", lat="rad", lon="rad", h="m")
+#: Reports of the start-up: the navigator's first ORDER reports (t = 0 … (ORDER−1)·h).
+STARTUP_REPORTS = ORDER
 
-#: Error norms (in table order) with units.
-ERROR_NORMS = {"err_r": "m", "err_v": "m/s", "err_g": "m/s2", "err_att": "rad",
-               "err_w": "rad/s"}
-ERROR_AXES = tuple(f"{n}_{ax}" for n in ERROR_NORMS for ax in "xyz")
-ERROR_CHANNELS = tuple(ERROR_NORMS) + ERROR_AXES
-COLUMNS = ("t",) + tuple(f"truth_{n}" for n in OUTPUT_NAMES) \
-    + tuple(f"nav_{n}" for n in OUTPUT_NAMES) + ERROR_CHANNELS
+FORMAT = "ggins results 2"
 
-#: Which error norm an ``[expect]`` bound applies to.
-EXPECT_CHANNEL = {"position": "err_r", "velocity": "err_v", "gravity": "err_g",
-                  "attitude": "err_att", "rate": "err_w"}
-
-
-def _unit(col: str) -> str:
-    if col == "t":
-        return "s"
-    if col in ERROR_NORMS:
-        return ERROR_NORMS[col]
-    if col.startswith("err_"):
-        return ERROR_NORMS[col[:-2]]
-    base = col.split("_", 1)[1]
-    return _UNITS[base.split("_")[0]]
-
-
-UNITS = tuple(_unit(c) for c in COLUMNS)
-
-_CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])
-
-
-def error_channels(truth: np.ndarray, nav: np.ndarray) -> np.ndarray:
-    """Error channels (n, len(ERROR_CHANNELS)) from states (n, 19) in OUTPUT_NAMES order."""
-    truth = np.asarray(truth, float)
-    nav = np.asarray(nav, float)
-    d = nav - truth
-    dr, dv, dg, dw = d[:, 0:3], d[:, 3:6], d[:, 6:9], d[:, 9:12]
-    # q_err = q_true* ⊗ q_nav (body axes), then its rotation vector.
-    q_err = quat_multiply(truth[:, 12:16] * _CONJUGATE, nav[:, 12:16])
-    qw, qv = q_err[:, :1], q_err[:, 1:]
-    s = np.linalg.norm(qv, axis=1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, np.abs(qw))      # accurate for tiny angles
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scale = np.where(s > 0, angle / np.where(s > 0, s, 1.0), 2.0 / np.abs(qw))
-    phi = qv * np.sign(np.where(qw == 0, 1.0, qw)) * scale
-    out = np.empty((len(d), len(ERROR_CHANNELS)))
-    out[:, 0] = np.linalg.norm(dr, axis=1)
-    out[:, 1] = np.linalg.norm(dv, axis=1)
-    out[:, 2] = np.linalg.norm(dg, axis=1)
-    out[:, 3] = angle[:, 0]
-    out[:, 4] = np.linalg.norm(dw, axis=1)
-    out[:, 5:8], out[:, 8:11], out[:, 11:14] = dr, dv, dg
-    out[:, 14:17], out[:, 17:20] = phi, dw
-    return out
+#: Every column of results.csv, in order.
+COLUMNS: tuple[Channel, ...] = ((Channel("t", "s", "", "time since the start, k·h"),)
+                                + state_columns("truth") + state_columns("nav") + CHANNELS)
+HEADERS = tuple(c.header for c in COLUMNS)
+_N_STATE = 1 + 2 * len(OUTPUT_NAMES)          # t, truth, nav: written exactly
 
 
 @dataclasses.dataclass
 class ChannelStat:
-    """One error channel: final value, peak |value| over every step and its time [s],
-    and the peak over the window t >= window_start with its time."""
+    """One error channel: its final value (signed), its peak |value| after the start-up
+    and when, and its start-up peak (the first STARTUP_REPORTS reports) and when."""
 
     final: float = float("nan")
-    peak: float = 0.0
+    peak: float = float("nan")
     t_peak: float = float("nan")
-    wpeak: float = 0.0
-    t_wpeak: float = float("nan")
+    startup: float = float("nan")
+    t_startup: float = float("nan")
 
 
 @dataclasses.dataclass
 class Summary:
-    """What a run produced: status, extent, per-channel final and peak."""
+    """What a run produced: status, extent, per-channel statistics."""
 
     status: str                     # "complete", "interrupted" or "failed"
-    steps: int                      # steps taken (rows seen, minus the start)
+    steps: int                      # steps taken
     t_end: float                    # time of the last state [s]
+    step: float                     # h [s]
     stats: dict[str, ChannelStat]
     reason: str = ""
-    window_start: float = 0.0       # [s] start of the window of ``wpeak``
 
     @property
     def complete(self) -> bool:
         return self.status == "complete"
 
+    @property
+    def startup_end(self) -> float:
+        """Time of the last start-up report [s]."""
+        return float(timegrid.times([STARTUP_REPORTS - 1], self.step)[0])
+
+    @property
+    def has_peaks(self) -> bool:
+        """True once there is a report after the start-up (else every peak is NaN)."""
+        return self.steps >= STARTUP_REPORTS
+
+
+def sidecar_path(csv_path: str | Path) -> Path:
+    """results.csv (or results.csv.partial) → results.json beside it."""
+    p = Path(csv_path)
+    name = p.name.removesuffix(".partial")
+    return p.with_name(name.removesuffix(".csv") + ".json")
+
+
+class _Peaks:
+    """Running peak of |value| per channel over batches of rows; NaN is the largest."""
+
+    def __init__(self, n: int):
+        self.value = np.full(n, np.nan)
+        self.t = np.full(n, np.nan)
+        self._seen = False
+
+    def update(self, a: np.ndarray, t: np.ndarray) -> None:
+        if not len(a):
+            return
+        with np.errstate(invalid="ignore"):
+            i = np.argmax(np.where(np.isnan(a), np.inf, a), axis=0)
+        cand = a[i, np.arange(a.shape[1])]
+        if not self._seen:
+            better = np.ones(a.shape[1], bool)
+            self._seen = True
+        else:
+            better = ((cand > self.value) | np.isnan(cand)) & ~np.isnan(self.value)
+        self.value = np.where(better, cand, self.value)
+        self.t = np.where(better, t[i], self.t)
+
 
 class ResultsWriter:
-    """Stream per-step states to a results CSV; peaks and finals over every step.
+    """Stream per-step states to results.csv; peaks and finals over every step.
 
-    ``add(k, t, truth_state, nav_state)`` is called once per step (k = 0 is the
-    initial state); rows are kept in a fixed buffer of ``chunk`` rows, errors
-    computed per batch, and rows with ``k % record_every == 0`` (plus the last
-    one) written. Memory is O(chunk) whatever the duration.
+    ``add(k, truth_state, nav_state)`` is called once per step (k = 0 is the initial
+    state, at t = 0; step h). Rows are kept in a fixed buffer of ``chunk`` rows, their
+    errors computed per batch, and the rows with ``k % record_every == 0`` (plus the
+    last one) written. Memory is O(chunk) whatever the duration.
     """
 
-    def __init__(self, path: str | Path, meta: dict[str, object], record_every: int = 1,
-                 chunk: int = 2048, window_start: float = 0.0):
+    def __init__(self, path: str | Path, step: float, record_every: int = 1,
+                 chunk: int = 2048):
         self.path = Path(path)
         self.partial_path = self.path.with_name(self.path.name + ".partial")
+        self.step = float(step)
         self.record_every = max(1, int(record_every))
         self._chunk = int(chunk)
         self._k = np.empty(self._chunk, np.int64)
-        self._t = np.empty(self._chunk)
         self._truth = np.empty((self._chunk, len(OUTPUT_NAMES)))
         self._nav = np.empty((self._chunk, len(OUTPUT_NAMES)))
         self._n = 0
         self._last_written_k = -1
         self._last_row: np.ndarray | None = None
         self._last_k = -1
-        # -1 = no step seen yet (any |error| beats it, so t_peak is set even for 0).
-        self._peak = np.full(len(ERROR_CHANNELS), -1.0)
-        self._t_peak = np.full(len(ERROR_CHANNELS), np.nan)
-        self.window_start = float(window_start)
-        self._wpeak = np.full(len(ERROR_CHANNELS), -1.0)
-        self._t_wpeak = np.full(len(ERROR_CHANNELS), np.nan)
+        self._peaks = _Peaks(len(CHANNELS))
+        self._startup = _Peaks(len(CHANNELS))
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        # A complete file from an earlier run must not pass for this run's result.
-        for stale in (self.path, self.partial_path):
+        # Files of an earlier run must not pass for this run's.
+        for stale in (self.path, self.partial_path, sidecar_path(self.path)):
             stale.unlink(missing_ok=True)
         self._f = open(self.partial_path, "w", encoding="utf-8", newline="\n")
-        self._f.write(f"# {FORMAT}\n")
-        for key, value in meta.items():
-            self._f.write(f"# {key}: {_one_line(value)}\n")
-        self._f.write(f"# window_start: {self.window_start!r}\n")
-        self._f.write("# units: " + ",".join(UNITS) + "\n")
-        self._f.write(",".join(COLUMNS) + "\n")
+        self._f.write(",".join(HEADERS) + "\n")
         self._f.flush()
         self.closed = False
 
-    def add(self, k: int, t: float, truth_state: Iterable[float],
-            nav_state: Iterable[float]) -> None:
-        """Record the state at step k (time t [s]); 19 values each, OUTPUT_NAMES order."""
+    def add(self, k: int, truth_state: Iterable[float], nav_state: Iterable[float]) -> None:
+        """Record the state at step k; 19 values each, OUTPUT_NAMES order."""
         i = self._n
         self._k[i] = k
-        self._t[i] = t
         self._truth[i] = truth_state
         self._nav[i] = nav_state
         self._n = i + 1
@@ -186,24 +181,25 @@ class ResultsWriter:
             self.flush()
 
     def _write_rows(self, rows: np.ndarray) -> None:
-        # repr is the shortest text that round-trips a double exactly (and the
-        # fastest formatting Python has: this is most of the writer's cost).
-        rep = float.__repr__
-        self._f.write("".join(",".join(map(rep, r)) + "\n" for r in rows.tolist()))
+        # repr: the shortest text that reads back exactly (and Python's fastest
+        # formatting: most of the writer's cost); errors need only 7 digits.
+        rep, short = float.__repr__, "{:.7g}".format
+        self._f.write("".join(",".join(map(rep, r[:_N_STATE])) + ","
+                              + ",".join(map(short, r[_N_STATE:])) + "\n"
+                              for r in rows.tolist()))
 
     def flush(self) -> None:
-        """Compute the buffered rows' errors, update peaks, write the recorded rows."""
+        """Compute the buffered rows' errors, update the peaks, write the recorded rows."""
         n = self._n
         if n == 0:
             return
-        k, t, truth, nav = self._k[:n], self._t[:n], self._truth[:n], self._nav[:n]
+        k, truth, nav = self._k[:n], self._truth[:n], self._nav[:n]
+        t = timegrid.times(k, self.step)
         err = error_channels(truth, nav)
         a = np.abs(err)
-        self._peak, self._t_peak = _update_peak(a, t, self._peak, self._t_peak)
-        inside = t >= self.window_start
-        if inside.any():
-            self._wpeak, self._t_wpeak = _update_peak(a[inside], t[inside], self._wpeak,
-                                                      self._t_wpeak)
+        early = k < STARTUP_REPORTS
+        self._startup.update(a[early], t[early])
+        self._peaks.update(a[~early], t[~early])
         sel = (k % self.record_every) == 0
         if sel.any():                       # only the recorded rows are assembled
             self._write_rows(np.column_stack([t[sel], truth[sel], nav[sel], err[sel]]))
@@ -213,72 +209,82 @@ class ResultsWriter:
         self._last_k = int(k[-1])
         self._n = 0
 
-    def _finish_rows(self) -> None:
+    def _stats(self) -> dict[str, ChannelStat]:
+        finals = self._last_row[_N_STATE:] if self._last_row is not None \
+            else np.full(len(CHANNELS), np.nan)
+        p, s = self._peaks, self._startup
+        return {c: ChannelStat(float(finals[j]), float(p.value[j]), float(p.t[j]),
+                               float(s.value[j]), float(s.t[j]))
+                for j, c in enumerate(NAMES)}
+
+    def _close(self, status: str, reason: str = "") -> Summary:
+        """Write the last row, close the file; the run's Summary."""
         self.flush()
         if self._last_row is not None and self._last_k != self._last_written_k:
             self._write_rows(self._last_row[None, :])
             self._last_written_k = self._last_k
-
-    def _stats(self) -> dict[str, ChannelStat]:
-        finals = self._last_row[1 + 2 * len(OUTPUT_NAMES):] if self._last_row is not None \
-            else np.full(len(ERROR_CHANNELS), np.nan)
-        def seen(p):             # a peak of -1 means no step: reported as NaN
-            return float(p) if p >= 0 or np.isnan(p) else float("nan")
-        return {c: ChannelStat(float(finals[j]), seen(self._peak[j]), float(self._t_peak[j]),
-                               seen(self._wpeak[j]), float(self._t_wpeak[j]))
-                for j, c in enumerate(ERROR_CHANNELS)}
-
-    def _close(self, status: str, status_line: str, reason: str = "") -> Summary:
-        """Write the last row and the footer, close the file; the run's Summary."""
-        self._finish_rows()
-        stats = self._stats()
-        self._f.write(f"# status: {status_line}\n")
-        for c, s in stats.items():
-            self._f.write(f"# stat {c} final={s.final:.17g} peak={s.peak:.17g} "
-                          f"t_peak={s.t_peak:.17g} wpeak={s.wpeak:.17g} "
-                          f"t_wpeak={s.t_wpeak:.17g}\n")
         self._f.flush()
         os.fsync(self._f.fileno())
         self._f.close()
         self.closed = True
         t_end = float(self._last_row[0]) if self._last_row is not None else 0.0
-        return Summary(status, max(self._last_k, 0), t_end, stats, reason, self.window_start)
+        return Summary(status, max(self._last_k, 0), t_end, self.step, self._stats(), reason)
 
     def finish(self) -> Summary:
-        """Complete the file: footer, then rename ``.partial`` → final name."""
-        summary = self._close("complete", "complete")
+        """Complete the file: rename ``.partial`` → final name."""
+        summary = self._close("complete")
         os.replace(self.partial_path, self.path)
         return summary
 
     def abort(self, status: str, reason: str) -> Summary:
-        """Leave a readable file marked partial (keeps the ``.partial`` name)."""
+        """Leave a readable file marked partial (it keeps the ``.partial`` name)."""
         if self.closed:
             raise RuntimeError("results file already closed")
-        return self._close(status, f"partial ({status}: {_one_line(reason)})", reason)
+        return self._close(status, " ".join(str(reason).split()))
 
 
-def _update_peak(a, t, peak, t_peak):
-    """Running peak of |error| per channel over rows a (n, m) at times t; NaN is worst."""
-    with np.errstate(invalid="ignore"):
-        i = np.argmax(np.where(np.isnan(a), np.inf, a), axis=0)
-    cand = a[i, np.arange(a.shape[1])]
-    better = ((cand > peak) | np.isnan(cand)) & ~np.isnan(peak)
-    return np.where(better, cand, peak), np.where(better, t[i], t_peak)
+def _number(x: float) -> float | None:
+    """A float for JSON: NaN (no value) as null."""
+    return None if x != x else float(x)
 
 
-def _one_line(value: object) -> str:
-    return " ".join(str(value).split())
+def write_sidecar(csv_path: str | Path, summary: Summary, **sections) -> Path:
+    """Write results.json beside csv_path: ``sections`` (scenario, settings, versions,
+    expect, ...) and what the summary says, column by column. Atomic (a partial
+    file never stands under the final name)."""
+    path = sidecar_path(csv_path)
+    doc = {"format": FORMAT, "results": Path(csv_path).name, **sections,
+           "status": summary.status, "reason": summary.reason,
+           "steps": summary.steps, "t_end": summary.t_end,
+           "definitions": {
+               "peak": "largest |value| over every step after the start-up (NaN counts as "
+                       "the largest), with its time t_peak",
+               "startup": f"the same over the start-up, the first {STARTUP_REPORTS} reports "
+                          f"(t <= {summary.startup_end!r} s), with its time t_startup",
+               "final": "the value at the last step, signed"},
+           "frames": {k: v for k, v in FRAMES.items() if k},
+           "columns": {c.header: {"name": c.name, "unit": c.unit, "frame": c.frame or None,
+                                  "description": c.description} for c in COLUMNS},
+           "channels": {name: {k: _number(v) for k, v in dataclasses.asdict(s).items()}
+                        for name, s in summary.stats.items()}}
+    tmp = path.with_name(path.name + ".partial")
+    tmp.write_text(json.dumps(doc, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
+    return path
 
 
 @dataclasses.dataclass
 class Results:
-    """A results file read back: metadata, columns, data (n, len(columns)), status."""
+    """A results file read back: headers, data (n, len(headers)), the sidecar, status.
+
+    ``res[key]`` is a column by its header (``err_r_n [m]``), its name (``err_r_n``)
+    or, for a state, its FMU output name (``nav_r_x``, ``truth_lat``).
+    """
 
     path: Path
-    meta: dict[str, str]
-    columns: tuple[str, ...]
-    units: tuple[str, ...]
+    headers: tuple[str, ...]
     data: np.ndarray
+    info: dict
     status: str
     stats: dict[str, ChannelStat]
 
@@ -287,65 +293,51 @@ class Results:
         """True only for a finished run under its final name."""
         return self.status == "complete" and not self.path.name.endswith(".partial")
 
-    def __getitem__(self, column: str) -> np.ndarray:
-        return self.data[:, self.columns.index(column)]
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.data[:, _column_index(self.headers, key)]
+
+
+def _column_index(headers: tuple[str, ...], key: str) -> int:
+    names = [h.split(" [", 1)[0] for h in headers]
+    for who in ("truth", "nav"):                     # FMU output name → column name
+        if key.startswith(who + "_") and key[len(who) + 1:] in OUTPUT_NAMES:
+            j = OUTPUT_NAMES.index(key[len(who) + 1:])
+            key = state_columns(who)[j].name
+    for seq in (headers, names):
+        if key in seq:
+            return seq.index(key)
+    raise KeyError(f"no column {key!r} in the results file")
 
 
 def read_results(path: str | Path) -> Results:
-    """Read a results file (complete or partial). Status 'partial (no footer)' when the
-    writer was killed before it could write one."""
+    """Read a results file (complete or partial) and its sidecar. The status is the
+    sidecar's, or 'partial (no sidecar)' when the writer was stopped before it could
+    write one."""
     path = Path(path)
-    meta: dict[str, str] = {}
-    stats: dict[str, ChannelStat] = {}
-    status = ""
-    columns: tuple[str, ...] = ()
-    units: tuple[str, ...] = ()
     with open(path, encoding="utf-8") as f:
-        first = f.readline().strip()
-        if first != f"# {FORMAT}":
-            raise ValueError(f"{path}: not a ggins results file (first line {first!r})")
-        for line in f:                                  # header, up to the column row
-            if not line.startswith("#"):
-                columns = tuple(line.strip().split(","))
-                break
-            body = line[1:].strip()
-            if body.startswith("units:"):
-                units = tuple(body[len("units:"):].strip().split(","))
-            elif ":" in body:
-                key, value = body.split(":", 1)
-                meta[key.strip()] = value.strip()
-    # The footer sits at the end: read only the tail, whatever the file's size.
-    with open(path, "rb") as fb:
-        fb.seek(0, os.SEEK_END)
-        size = fb.tell()
-        fb.seek(max(0, size - 65536))
-        tail = fb.read().decode("utf-8", "replace").splitlines()
-    for line in tail:
-        if not line.startswith("# "):
-            continue
-        body = line[2:].strip()
-        if body.startswith("status:"):
-            status = body[len("status:"):].strip()
-        elif body.startswith("stat "):
-            parts = body.split()
-            try:
-                vals = dict(p.split("=", 1) for p in parts[2:])
-                stats[parts[1]] = ChannelStat(
-                    float(vals["final"]), float(vals["peak"]), float(vals["t_peak"]),
-                    float(vals.get("wpeak", vals["peak"])),
-                    float(vals.get("t_wpeak", vals["t_peak"])))
-            except (KeyError, ValueError, IndexError):
-                continue
-    data = _load_rows(path, len(columns))
-    return Results(path, meta, columns, units, data, status or "partial (no footer)", stats)
+        headers = tuple(f.readline().rstrip("\n").split(","))
+    if not headers or headers[0] != "t [s]":
+        raise ValueError(f"{path}: not a ggins results file (first column {headers[0]!r})")
+    side = sidecar_path(path)
+    info = json.loads(side.read_text(encoding="utf-8")) if side.is_file() else {}
+    if info.get("results") not in (None, path.name):
+        info = {}                                     # the sidecar of another file
+    stats = {name: ChannelStat(**{k: float("nan") if v is None else v for k, v in s.items()})
+             for name, s in info.get("channels", {}).items()}
+    status = info.get("status") or ("partial (no sidecar)" if path.name.endswith(".partial")
+                                    else "complete (no sidecar)")
+    return Results(path, headers, _load_rows(path, len(headers)), info, status, stats)
 
 
 def _load_rows(path: Path, ncol: int) -> np.ndarray:
-    """Numeric rows of a results file, streamed through the parser (no list of lines).
-    Comment lines, the column row and a last line cut short by a killed writer are
-    skipped."""
+    """The numeric rows, streamed through the parser (no list of lines). The header and
+    a last line cut short by a killed writer are skipped."""
     with open(path, encoding="utf-8") as f:
-        lines = (ln for ln in f if ln[:1] not in ("#", "t") and ln.endswith("\n")
-                 and ln.count(",") == ncol - 1)
+        next(f, None)
+        lines = (ln for ln in f if ln.endswith("\n") and ln.count(",") == ncol - 1)
         data = np.loadtxt(lines, delimiter=",", ndmin=2)
     return data if data.size else np.empty((0, ncol))
+
+
+__all__ = ["ResultsWriter", "Summary", "ChannelStat", "Results", "read_results",
+           "write_sidecar", "sidecar_path", "COLUMNS", "HEADERS", "STARTUP_REPORTS", "INDEX"]

@@ -5,9 +5,9 @@ A scenario file maps 1:1 onto the core dataclasses' keyword fields; their
 what is accepted, so a field added to a core class is immediately a valid key::
 
     # <one-line description: what the scenario shows>      (first comment line)
-    duration = 120.0          # [s]    -> RunSettings
+    duration = 120.0          # [s]    -> RunSettings; a whole number of steps
     step = 0.01               # [s]
-    record_interval = 0.1     # [s]    rows written to the results file
+    record_interval = 0.1     # [s]    rows written to the results file; whole steps
 
     [trajectory]              # ggins.trajectory.<kind>(**fields)
     kind = "Flight"
@@ -27,8 +27,9 @@ what is accepted, so a field added to a core class is immediately a valid key::
     [expect]                  # Expect: bounds on peak errors, for CI
 
 Every problem (unknown key, wrong type, missing field, value refused by a
-constructor, TOML syntax) raises :class:`ScenarioError` whose message names
-the file, the dotted key and what was expected.
+constructor, TOML syntax, a duration or record interval that is not a whole
+number of steps) raises :class:`ScenarioError` whose message names the file, the
+dotted key and what was expected.
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ import types
 import typing
 from pathlib import Path
 from typing import Any
+
+from ggins import timegrid
 
 #: Scenario run by ``ggins run`` when none is named.
 DEFAULT_SCENARIO = "flight"
@@ -61,11 +64,13 @@ class ScenarioError(ValueError):
 class RunSettings:
     """Top-level keys of a scenario file.
 
-    duration : run length [s], > 0
+    duration : run length [s], > 0, a whole number of steps
     step : communication step h [s], > 0 (the navigator's sample interval)
-    record_interval : interval between rows of the results file [s]; rounded
-        to a whole number of steps (at least one). Peaks and finals are taken
-        over every step regardless.
+    record_interval : interval between rows of the results file [s], a whole
+        number of steps. Peaks and finals are taken over every step regardless.
+
+    Whole numbers are meant as decimals: 600 s is 60000 steps of 0.01 s; 10 s is
+    no whole number of steps of 0.03 s, and is refused rather than rounded.
     """
 
     duration: float
@@ -80,7 +85,7 @@ class InitialErrors:
     dr_e : position [m], ECEF axes
     dv_e : Earth-relative velocity [m/s], ECEF axes
     dg_e : gravity [m/s²], ECEF axes
-    dw_b : absolute angular rate [rad/s], body axes (the seed's δω, eq. 16)
+    dw_b : absolute angular rate [rad/s], body axes (the paper's δω, eq. 16)
     attitude : small rotation vector φ [rad], body axes: q_nav = q_true ⊗ exp(φ/2)
     """
 
@@ -100,11 +105,10 @@ class Expect:
 
     position [m] (|δr|), velocity [m/s] (|δv|), gravity [m/s²] (|δg|),
     attitude [rad] (rotation angle between true and navigated attitude),
-    rate [rad/s] (|δω|).
-    after [s]: the bounds apply to the peaks over t >= after (default 0: every
-    step). A streaming navigator's first reports are extrapolations from fewer
-    samples than its order needs (an O(h²) error at t = h that later commits
-    correct), so a tight bound may leave out the first few steps.
+    rate [rad/s] (|δω|). A bound holds the peak, the one defined in
+    :mod:`ggins.results` (after the navigator's start-up), and only for the
+    duration and step it was written for: a run that overrides either does not
+    apply the bounds, and says so.
     """
 
     position: float | None = None
@@ -112,12 +116,11 @@ class Expect:
     gravity: float | None = None
     attitude: float | None = None
     rate: float | None = None
-    after: float = 0.0
 
     def bounds(self) -> dict[str, float]:
-        """The declared bounds, {name: value}, in field order (``after`` excluded)."""
+        """The declared bounds, {name: value}, in field order."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if f.name != "after" and getattr(self, f.name) is not None}
+                if getattr(self, f.name) is not None}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,7 +129,9 @@ class Scenario:
 
     ``trajectory``, ``field`` (GravityField) and ``gradiometer`` are instances of
     the core classes; ``text`` is the TOML source (so a truth FMU can be handed
-    the exact same scenario).
+    the exact same scenario). ``written`` holds the run settings as the file has
+    them; ``duration``, ``step`` and ``record_interval`` are those of this run
+    (:meth:`with_run` overrides them).
     """
 
     name: str
@@ -141,6 +146,7 @@ class Scenario:
     record_interval: float
     initial_errors: InitialErrors
     expect: Expect
+    written: RunSettings
 
     @property
     def omega_e(self) -> float:
@@ -149,13 +155,25 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of steps of the run: duration / step, rounded (0 if shorter than a step)."""
-        return int(round(self.duration / self.step))
+        """Number of steps of the run, duration / step (a whole number, validated)."""
+        return timegrid.whole_steps(self.duration, self.step)
 
     @property
     def record_every(self) -> int:
-        """Rows are written every this many steps (>= 1)."""
-        return max(1, int(round(self.record_interval / self.step)))
+        """Rows are written every this many steps (a whole number >= 1, validated)."""
+        return timegrid.whole_steps(self.record_interval, self.step)
+
+    @property
+    def overrides(self) -> dict[str, float]:
+        """The run settings of this run that differ from the file's: {key: value}."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(RunSettings)
+                if getattr(self, f.name) != getattr(self.written, f.name)}
+
+    @property
+    def bounds_hold(self) -> bool:
+        """True when the ``[expect]`` bounds apply: this run has the duration and step
+        they were written for (the record interval does not change a peak)."""
+        return (self.duration, self.step) == (self.written.duration, self.written.step)
 
     def truth(self, dt: float | None = None):
         """The core ``Truth`` sampler for this scenario at sample interval dt [s]."""
@@ -165,15 +183,54 @@ class Scenario:
 
     def with_run(self, *, duration: float | None = None, step: float | None = None,
                  record_interval: float | None = None) -> "Scenario":
-        """A copy with run settings overridden (validated like the file's)."""
+        """A copy with run settings overridden, validated like the file's: positive,
+        and the duration and record interval whole numbers of steps. The messages
+        name the options of ``ggins run`` (--duration, --step, --record-interval)."""
         changes = {"duration": duration, "step": step, "record_interval": record_interval}
         for key, value in changes.items():
             if value is not None and not (isinstance(value, (int, float))
+                                          and not isinstance(value, bool)
                                           and math.isfinite(value) and value > 0):
-                raise ScenarioError(f"--{key.replace('_', '-')}: expected a positive "
+                raise ScenarioError(f"{_option(key)}: expected a positive "
                                     f"number of seconds, got {value!r}")
-        return dataclasses.replace(self, **{k: float(v) for k, v in changes.items()
-                                            if v is not None})
+        new = dataclasses.replace(self, **{k: float(v) for k, v in changes.items()
+                                           if v is not None})
+        problem = _grid_problem(new, given={k for k, v in changes.items() if v is not None})
+        if problem:
+            raise ScenarioError(problem)
+        return new
+
+
+def _option(key: str) -> str:
+    return "--" + key.replace("_", "-")
+
+
+def _grid_problem(sc: Scenario, given: set[str]) -> str | None:
+    """Why the run settings of sc (some given on the command line) are not a whole
+    number of steps, saying what would be; None when they are."""
+    def named(key):
+        value = timegrid.text(getattr(sc, key))
+        return f"{_option(key)} {value}" if key in given \
+            else f"the scenario's {key} ({value} s, {sc.source})"
+
+    h = timegrid.text(sc.step)
+    if timegrid.whole_steps(sc.duration, sc.step) is None:
+        durations = " or ".join(timegrid.neighbours(sc.duration, sc.step))
+        steps = " or ".join(timegrid.dividing_steps(sc.duration, sc.step))
+        if "duration" in given:
+            fix = f"--duration {durations} would be"
+            if "step" in given and steps:
+                fix += f", or --step {steps} would divide {timegrid.text(sc.duration)} s"
+        else:
+            fix = (f"--step {steps} would divide it" if steps else
+                   f"give --duration too, e.g. {durations}")
+        return (f"{named('duration')} is not a whole number of steps of {h} s "
+                f"({'--step' if 'step' in given else 'the scenario step'}): {fix}")
+    if timegrid.whole_steps(sc.record_interval, sc.step) is None:
+        near = " or ".join(timegrid.neighbours(sc.record_interval, sc.step))
+        return (f"{named('record_interval')} is not a whole number of steps of {h} s: "
+                f"--record-interval {near} would be")
+    return None
 
 
 # --------------------------------------------------------------------------- #
@@ -304,8 +361,11 @@ def _hints(cls: type) -> dict[str, Any]:
 
 
 def _did_you_mean(word: str, choices, cutoff: float) -> str:
-    """'; did you mean 'x'?' for the closest of choices, or ''."""
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=cutoff)
+    """'; did you mean 'x'?' for the closest of choices (the same word in another
+    case first: 'l' → 'L'), or ''."""
+    choices = list(choices)
+    close = [c for c in choices if c.lower() == word.lower()] \
+        or difflib.get_close_matches(word, choices, n=1, cutoff=cutoff)
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
@@ -441,6 +501,13 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
     for key in ("duration", "step", "record_interval"):
         if getattr(run, key) <= 0:
             raise ctx.error(key, f"expected a positive number of seconds, got {getattr(run, key)}")
+    h = timegrid.text(run.step)
+    for key in ("duration", "record_interval"):
+        value = getattr(run, key)
+        if timegrid.whole_steps(value, run.step) is None:
+            near = " or ".join(timegrid.neighbours(value, run.step))
+            raise ctx.error(key, f"{timegrid.text(value)} s is not a whole number of steps "
+                            f"of {h} s (step); {near} would be")
 
     # [trajectory]
     tt = _table(doc, "trajectory", ctx, required=True)
@@ -476,9 +543,6 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
     for key, bound in expect.bounds().items():
         if bound <= 0:
             raise ctx.error(f"expect.{key}", f"expected a positive bound, got {bound}")
-    if not 0.0 <= expect.after < run.duration:
-        raise ctx.error("expect.after", f"expected a time in [0, duration = {run.duration}) s, "
-                        f"got {expect.after}")
 
     if name is None:
         name = Path(source).stem if source and not source.startswith("<") else "scenario"
@@ -486,7 +550,7 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
                     trajectory=trajectory, field=field, gradiometer=grad,
                     duration=run.duration, step=run.step,
                     record_interval=run.record_interval,
-                    initial_errors=initial, expect=expect)
+                    initial_errors=initial, expect=expect, written=run)
 
 
 def shipped_dir() -> Path:
@@ -514,7 +578,8 @@ def load(name_or_path: str | Path | None = None) -> Scenario:
     """Load a scenario by shipped name (``flight``) or by file path.
 
     None loads :data:`DEFAULT_SCENARIO`. An existing file path wins over a
-    shipped name.
+    shipped name. Anything with a folder in it (``../x/missing.toml``) is a path
+    only, and a missing one is reported as a missing file.
     """
     if name_or_path is None:
         name_or_path = DEFAULT_SCENARIO
@@ -525,13 +590,20 @@ def load(name_or_path: str | Path | None = None) -> Scenario:
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioError(f"{p}: cannot read: {exc}") from None
         return loads(text, source=str(p), name=p.stem)
-    if p.exists():
-        raise ScenarioError(f"{p}: not a file")
+    names = list(shipped())
     key = p.name[:-5] if p.name.endswith(".toml") else p.name
     entry = shipped_dir() / f"{key}.toml"
     if p.parent == Path(".") and entry.is_file():
         return loads(entry.read_text(encoding="utf-8"), source=f"{key}.toml", name=key)
-    names = list(shipped())
-    raise ScenarioError(f"{name_or_path}: no such scenario file, nor a shipped scenario "
-                        f"of that name{_did_you_mean(key, names, 0.5)} "
-                        f"(shipped: {', '.join(names)}; see 'ggins scenarios')")
+    listing = f"(shipped: {', '.join(names)}; see 'ggins scenarios')"
+    if p.is_dir():
+        inside = sorted(q.name for q in p.glob("*.toml"))
+        return_hint = (f"name a file in it ({', '.join(str(p / n) for n in inside[:3])}"
+                       f"{', ...' if len(inside) > 3 else ''}) or a shipped scenario"
+                       if inside else "name a scenario file or a shipped scenario")
+        raise ScenarioError(f"{p}: a folder, not a scenario: {return_hint} {listing}; "
+                            "to list the shipped scenarios: ggins scenarios")
+    if p.parent != Path("."):
+        raise ScenarioError(f"{p}: no such file (looked for {p.resolve()})")
+    raise ScenarioError(f"{name_or_path}: no such scenario file here, nor a shipped "
+                        f"scenario of that name{_did_you_mean(key, names, 0.5)} {listing}")

@@ -1,5 +1,7 @@
-"""The ``ggins`` command: run end to end, [expect] bounds and JUnit, user errors
-without tracebacks, Ctrl-C, build/validate/scenarios and the errors dispatch."""
+"""The ``ggins`` command: run end to end, [expect] bounds and JUnit, bounds under
+overridden runs, exit statuses, user errors without tracebacks, inputs that are no
+whole number of steps, Ctrl-C, a closed pipe, build/validate/scenarios and the errors
+dispatch."""
 
 import os
 import signal
@@ -41,11 +43,13 @@ def test_run_the_default_scenario_end_to_end(tmp_path, built_fmus, capsys):
     assert run_cli("run", "--duration", "2", "--out", out, "--fmu-dir", built_fmus) == 0
     printed = capsys.readouterr().out
     assert printed.startswith("flight: complete")
-    for label in ("position", "velocity", "gravity", "attitude", "rate"):
+    for label in ("position", "velocity", "gravity", "attitude", "rate", "horizontal",
+                  "down (vertical)", "north", "east", "local-level", "start-up"):
         assert label in printed
     res = read_results(out / "results.csv")
-    assert res.complete and res.meta["mode"] == "fmu" and res.meta["scenario"] == "flight"
-    assert res["t"][-1] == pytest.approx(2.0)
+    assert res.complete and res.info["settings"]["mode"] == "fmu"
+    assert res.info["scenario"]["name"] == "flight"
+    assert res["t"][-1] == 2.0
     png = (out / "errors.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     assert (out / "scenario.toml").read_text() == load("flight").text
@@ -53,11 +57,14 @@ def test_run_the_default_scenario_end_to_end(tmp_path, built_fmus, capsys):
     assert not list(out.glob("*.partial"))
 
 
-def test_run_builds_missing_fmus(tmp_path, capsys):
-    fmus = tmp_path / "fmus"
-    assert run_cli("run", "tumbling", "--duration", "0.2", "--out", tmp_path / "o",
+def test_run_builds_missing_fmus_and_says_where_outputs_go(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)                      # relative folders, named absolutely
+    fmus = Path("fmus")
+    assert run_cli("run", "tumbling", "--duration", "0.2", "--out", "o",
                    "--fmu-dir", fmus, "--no-plot") == 0
-    assert "building" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert f"building" in err and f"into {tmp_path / 'fmus'}" in err
+    assert f"into {tmp_path / 'o'}" in err
     assert (fmus / "GGTruth.fmu").is_file() and (fmus / "GGNavigator.fmu").is_file()
     assert fmubuild.stale_fmus(fmus) == []
     assert not (tmp_path / "o" / "errors.png").exists()      # --no-plot
@@ -83,27 +90,31 @@ def test_run_in_process_with_overrides(tmp_path, capsys):
     assert run_cli("run", "paper_equator", "--in-process", "--duration", "1", "--step", "0.02",
                    "--record-interval", "0.5", "--out", out, "--no-plot") == 0
     res = read_results(out / "results.csv")
-    assert res.meta["mode"] == "in-process" and res.meta["step"] == "0.02"
+    assert res.info["settings"]["mode"] == "in-process" and res.info["settings"]["step"] == 0.02
     assert list(res["t"]) == [0.0, 0.5, 1.0]
-    assert "all 3 [expect] bounds met" in capsys.readouterr().out
+    assert "[expect] not applied" in capsys.readouterr().out
 
 
-def _strict_flight(tmp_path, bound="1e-30"):
+def _strict_flight(tmp_path, bound="1e-30", duration="1.0"):
+    """The flight as a file of its own, 1 s long, with a position bound."""
     text = load("flight").text
     text = text.replace("position = 1e-4", f"position = {bound}")
+    text = text.replace("duration = 600.0", f"duration = {duration}")
     path = tmp_path / "strict.toml"
     path.write_text(text)
     return path
 
 
-def test_expect_exceeded_exits_nonzero_says_which_and_writes_junit(tmp_path, capsys):
+def test_expect_exceeded_exits_1_says_which_and_writes_junit(tmp_path, capsys):
     junit = tmp_path / "report" / "junit.xml"
-    code = run_cli("run", _strict_flight(tmp_path), "--in-process", "--duration", "1",
+    code = run_cli("run", _strict_flight(tmp_path), "--in-process",
                    "--out", tmp_path / "o", "--no-plot", "--junit", junit)
     assert code == 1
-    err = capsys.readouterr().err
+    captured = capsys.readouterr()
+    err = captured.err
     assert "FAIL [expect] peak position error" in err and "1.000e-30" in err
     assert "velocity" not in err
+    assert "≤ 1e-30 FAIL" in captured.out and "≤ 1e-06 met" in captured.out
     root = ET.parse(junit).getroot()
     suite = root.find("testsuite")
     assert suite.get("name") == "ggins.strict" and suite.get("failures") == "1"
@@ -114,29 +125,83 @@ def test_expect_exceeded_exits_nonzero_says_which_and_writes_junit(tmp_path, cap
     assert read_results(tmp_path / "o" / "results.csv").complete   # the results are fine
 
 
-def test_expect_met_writes_a_passing_junit(tmp_path):
+def test_expect_met_writes_a_passing_junit(tmp_path, capsys):
     junit = tmp_path / "j.xml"
-    assert run_cli("run", _strict_flight(tmp_path, "1.0"), "--in-process", "--duration",
-                   "0.5", "--out", tmp_path / "o", "--no-plot", "--junit", junit) in (0, 1)
+    assert run_cli("run", _strict_flight(tmp_path, "1.0", duration="0.5"), "--in-process",
+                   "--out", tmp_path / "o", "--no-plot", "--junit", junit) == 0
+    assert "[expect] all 4 bounds met" in capsys.readouterr().out
     suite = ET.parse(junit).getroot().find("testsuite")
     cases = {c.get("name"): c for c in suite.iter("testcase")}
     assert cases["peak position error <= 1"].find("failure") is None
+    assert suite.get("failures") == "0" and suite.get("skipped") == "0"
+
+
+def test_bounds_are_not_applied_to_an_overridden_run_which_says_so_and_exits_0(tmp_path,
+                                                                                 capsys):
+    """The README's ggins run flight --duration 3600, shortened: the bounds hold for the
+    600 s they were written for. Here a bound no run can meet, so applying it would fail."""
+    junit = tmp_path / "j.xml"
+    assert run_cli("run", _strict_flight(tmp_path), "--in-process", "--duration", "2",
+                   "--out", tmp_path / "o", "--no-plot", "--junit", junit) == 0
+    captured = capsys.readouterr()
+    said = [ln for ln in captured.out.splitlines() if "[expect]" in ln and "not applied" in ln]
+    assert said == ["[expect] not applied: the [expect] bounds hold for 1 s at h = 0.01 s; "
+                    "this run has --duration 2"]
+    assert "FAIL" not in captured.err
+    suite = ET.parse(junit).getroot().find("testsuite")
+    assert suite.get("failures") == "0" and suite.get("skipped") == "4"
+    info = read_results(tmp_path / "o" / "results.csv").info
+    assert info["expect"]["verdict"] == "not applied"
+    assert info["expect"]["bounds"]["position"]["met"] is False     # but not applied
+
+
+def test_flight_with_a_longer_duration_through_the_fmus_exits_0(tmp_path, built_fmus, capsys):
+    assert run_cli("run", "flight", "--duration", "3", "--out", tmp_path / "o", "--fmu-dir",
+                   built_fmus, "--no-plot") == 0
+    out = capsys.readouterr().out
+    assert ("[expect] not applied: the [expect] bounds hold for 600 s at h = 0.01 s; "
+            "this run has --duration 3") in out
 
 
 # --------------------------------------------------------------------------- user errors
 
 @pytest.mark.parametrize("argv, needle", [
     (["run", "flihgt"], "did you mean 'flight'"),
-    (["run", "no/such.toml"], "no such scenario"),
+    (["run", "../x/missing.toml"], "../x/missing.toml: no such file"),
     (["run", "--duration", "-1"], "positive number"),
     (["run", "--step", "abc"], "expected a number"),
     (["run", "--frobnicate"], "unrecognized arguments"),
     (["fly"], "invalid choice"),
+    # Inputs that are no whole number of steps (they used to run 9.99 s, 10.01 s and
+    # rows every 0.02 s without a word).
+    (["run", "tumbling", "--duration", "10", "--step", "0.03"],
+     "--duration 9.99 or 10.02 would be"),
+    (["run", "--duration", "10.005"], "--duration 10 or 10.01 would be"),
+    (["run", "--record-interval", "0.015"], "--record-interval 0.01 or 0.02 would be"),
+    (["run", "--step", "0.07"], "--step 0.06 or 0.08 would divide it"),
 ])
 def test_user_errors_exit_2_with_a_message(argv, needle, capsys):
-    assert run_cli(*argv) == 2
+    assert run_cli(*argv, "--in-process") == 2 if argv[0] == "run" else run_cli(*argv) == 2
     err = capsys.readouterr().err
     assert needle in err and "Traceback" not in err
+
+
+def test_a_file_duration_that_is_no_whole_number_of_steps_exits_2(tmp_path, capsys):
+    p = tmp_path / "odd.toml"
+    p.write_text(load("stationary").text.replace("duration = 15192.0", "duration = 120.005")
+                 .replace("step = 0.02 ", "step = 0.01 "))
+    assert run_cli("run", p, "--in-process", "--out", tmp_path / "o") == 2
+    err = capsys.readouterr().err
+    assert f"{p}: duration: 120.005 s is not a whole number of steps of 0.01 s" in err
+    assert "120 or 120.01 would be" in err
+
+
+def test_run_scenarios_in_a_folder_named_scenarios_points_at_ggins_scenarios(capsys,
+                                                                            monkeypatch):
+    monkeypatch.chdir(ROOT)                           # the checkout has a scenarios/ folder
+    assert run_cli("run", "scenarios", "--in-process") == 2
+    err = capsys.readouterr().err
+    assert "scenarios: a folder, not a scenario" in err and "ggins scenarios" in err
 
 
 def test_a_bad_scenario_file_names_file_and_key(tmp_path, capsys):
@@ -169,11 +234,11 @@ def test_a_failed_run_leaves_no_result_looking_complete(tmp_path, capsys, monkey
     monkeypatch.setattr(cosim._InProcessNav, "step", boom)
     junit = tmp_path / "junit.xml"
     assert run_cli("run", "--in-process", "--duration", "2", "--out", out,
-                   "--junit", junit) == 1
+                   "--junit", junit) == 3
     err = capsys.readouterr().err
     assert "the run failed" in err and "Traceback" not in err
-    assert sorted(p.name for p in out.iterdir()) == ["results.csv.partial"]
-    assert read_results(out / "results.csv.partial").status.startswith("partial (failed")
+    assert sorted(p.name for p in out.iterdir()) == ["results.csv.partial", "results.json"]
+    assert read_results(out / "results.csv.partial").status == "failed"
     suite = ET.parse(junit).getroot().find("testsuite")
     assert suite.get("errors") == "1"
     assert "t = 0.51 s" in suite.find("testcase/error").get("message")
@@ -209,9 +274,23 @@ def test_ctrl_c_exits_130_and_leaves_a_marked_partial_file(tmp_path):
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert not (out / "results.csv").exists()
     res = read_results(partial)
-    assert not res.complete and "interrupted" in res.status
+    assert not res.complete and res.status == "interrupted"
     assert 0 < res["t"][-1] < 600
-    assert (out / "errors.png").exists()       # the plot of what was run, titled PARTIAL
+    assert (out / "errors.png").exists()       # the plot of what was run, titled INTERRUPTED
+
+
+@pytest.mark.parametrize("reader", ["head -1", "true"])
+def test_a_closed_pipe_is_not_a_failed_bound(tmp_path, reader):
+    """ggins run tumbling | head -1: the output is cut, the run goes on, status 0."""
+    cmd = (f"set -o pipefail; {sys.executable} -m ggins.cli run tumbling --in-process "
+           f"--duration 1 --no-plot --out {tmp_path / 'o'} | {reader}")
+    r = subprocess.run(["bash", "-c", cmd], capture_output=True, text=True, env=_env(),
+                       timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr and "Exception ignored" not in r.stderr
+    if reader == "head -1":
+        assert r.stdout.startswith("tumbling: complete")
+    assert read_results(tmp_path / "o" / "results.csv").complete
 
 
 # --------------------------------------------------------------------------- other commands

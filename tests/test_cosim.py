@@ -12,9 +12,10 @@ import numpy as np
 import pytest
 
 from ggins import OUTPUT_NAMES, cosim
-from ggins.results import (COLUMNS, ERROR_CHANNELS, ResultsWriter, error_channels,
-                           read_results)
-from ggins.rotation import attitude_error, quat_multiply
+from ggins.channels import INDEX, error_channels
+from ggins.earth import C_en
+from ggins.results import HEADERS, ResultsWriter, read_results
+from ggins.rotation import attitude_error, quat_multiply, quat_to_dcm
 from ggins.scenario import InitialErrors, load, shipped
 
 # Core round-trip thresholds (issue 2) for the manoeuvring flight at 100 Hz, ideal readings.
@@ -27,7 +28,14 @@ def _state(rng, n):
     s = rng.normal(size=(n, len(OUTPUT_NAMES)))
     q = rng.normal(size=(n, 4))
     s[:, 12:16] = q / np.linalg.norm(q, axis=1, keepdims=True)
+    s[:, 16] = rng.uniform(-1.5, 1.5, n)                        # latitude [rad]
+    s[:, 17] = rng.uniform(-3.1, 3.1, n)                        # longitude [rad]
     return s
+
+
+def _ned(truth, x_e):
+    """ECEF vectors (n, 3) on the local-level axes at the true position."""
+    return np.einsum("kji,kj->ki", C_en(truth[:, 16], truth[:, 17]), x_e)
 
 
 # --------------------------------------------------------------------------- errors
@@ -41,13 +49,40 @@ def test_error_channels_match_the_core_attitude_error_and_differences():
     nav = truth + rng.normal(size=truth.shape) * 1e-3
     nav[:, 12:16] = quat_multiply(truth[:, 12:16], dq) * rng.choice([-1, 1], size=(50, 1))
     e = error_channels(truth, nav)
-    col = {c: e[:, i] for i, c in enumerate(ERROR_CHANNELS)}
+    col = {c: e[:, i] for c, i in INDEX.items()}
+
+    def stack(name, axes):
+        return np.column_stack([col[f"{name}_{a}"] for a in axes])
+
+    # The channel's product q_nav ⊗ q_true* rounds apart from the core's q_true* ⊗ q_nav
+    # by a few ulp of 1 (measured 2.0e-16 rad).
     np.testing.assert_allclose(col["err_att"], attitude_error(truth[:, 12:16], nav[:, 12:16]),
-                               rtol=1e-9, atol=1e-16)
-    np.testing.assert_allclose(np.column_stack([col[f"err_att_{a}"] for a in "xyz"]), phi,
-                               rtol=1e-8, atol=1e-15)     # quaternion round-off floor
-    np.testing.assert_allclose(col["err_r"], np.linalg.norm(nav[:, :3] - truth[:, :3], axis=1))
-    np.testing.assert_array_equal(col["err_w_y"], nav[:, 10] - truth[:, 10])
+                               rtol=1e-9, atol=5e-16)
+    # φ on body axes → E axes (true attitude) → local level at the true position.
+    phi_e = np.einsum("kij,kj->ki", quat_to_dcm(truth[:, 12:16]), phi)
+    np.testing.assert_allclose(stack("err_att", "ned"), _ned(truth, phi_e),
+                               rtol=1e-8, atol=1e-15)     # the same round-off floor
+    for q, sl in (("r", slice(0, 3)), ("v", slice(3, 6)), ("g", slice(6, 9))):
+        d = nav[:, sl] - truth[:, sl]
+        np.testing.assert_array_equal(stack(f"err_{q}_ecef", "xyz"), d)
+        np.testing.assert_allclose(stack(f"err_{q}", "ned"), _ned(truth, d), rtol=1e-12)
+        np.testing.assert_allclose(col[f"err_{q}_h"], np.hypot(col[f"err_{q}_n"],
+                                                              col[f"err_{q}_e"]))
+        np.testing.assert_allclose(col[f"err_{q}"], np.linalg.norm(d, axis=1))
+    np.testing.assert_array_equal(col["err_w_body_y"], nav[:, 10] - truth[:, 10])
+
+
+def test_local_level_axes_are_north_east_down():
+    from ggins.earth import geodetic_to_ecef
+    lat, lon = np.radians(45.0), np.radians(10.0)
+    C = C_en(lat, lon)
+    np.testing.assert_allclose(C.T @ C, np.eye(3), atol=1e-15)
+    up = geodetic_to_ecef(lat, lon, 1.0) - geodetic_to_ecef(lat, lon, 0.0)
+    north = geodetic_to_ecef(lat + 1e-7, lon, 0.0) - geodetic_to_ecef(lat, lon, 0.0)
+    east = geodetic_to_ecef(lat, lon + 1e-7, 0.0) - geodetic_to_ecef(lat, lon, 0.0)
+    np.testing.assert_allclose(C[:, 2], -up / np.linalg.norm(up), atol=1e-12)
+    np.testing.assert_allclose(C[:, 0], north / np.linalg.norm(north), atol=1e-7)
+    np.testing.assert_allclose(C[:, 1], east / np.linalg.norm(east), atol=1e-7)
 
 
 def test_initial_errors_are_injected_as_specified():
@@ -66,9 +101,9 @@ def test_initial_errors_are_injected_as_specified():
     nav = x.copy()
     nav[12:16] = q
     got = error_channels(x[None], nav[None])[0]
-    assert got[ERROR_CHANNELS.index("err_att")] == pytest.approx(np.linalg.norm(phi), rel=1e-6)
-    assert [got[ERROR_CHANNELS.index(f"err_att_{a}")] for a in "xyz"] == \
-        pytest.approx(phi, rel=1e-6)
+    assert got[INDEX["err_att"]] == pytest.approx(np.linalg.norm(phi), rel=1e-6)
+    phi_n = _ned(x[None], (quat_to_dcm(x[12:16]) @ phi)[None])[0]
+    assert [got[INDEX[f"err_att_{a}"]] for a in "ned"] == pytest.approx(phi_n, rel=1e-6)
 
 
 # --------------------------------------------------------------------------- results file
@@ -76,14 +111,14 @@ def test_initial_errors_are_injected_as_specified():
 def test_results_are_streamed_peaks_cover_every_step_and_the_file_completes(tmp_path):
     rng = np.random.default_rng(0)
     path = tmp_path / "r.csv"
-    w = ResultsWriter(path, {"scenario": "unit"}, record_every=10, chunk=16)
+    w = ResultsWriter(path, 0.01, record_every=10, chunk=16)
     truth = _state(rng, 1)[0]
     for k in range(0, 96):
         nav = truth.copy()
         nav[0] += 1e-6 * k
         if k == 37:                                   # a spike on a step that is not recorded
             nav[4] += 5.0
-        w.add(k, 0.01 * k, truth, nav)
+        w.add(k, truth, nav)
         assert w._n < 16                              # the buffer never grows past a chunk
     assert w.partial_path.exists() and not path.exists()
     s = w.finish()
@@ -92,49 +127,47 @@ def test_results_are_streamed_peaks_cover_every_step_and_the_file_completes(tmp_
     assert s.stats["err_v"].peak == pytest.approx(5.0) and s.stats["err_v"].t_peak == 0.37
     assert s.stats["err_r"].final == pytest.approx(95e-6)
     r = read_results(path)
-    assert r.complete and r.columns == COLUMNS and len(r.units) == len(COLUMNS)
-    np.testing.assert_allclose(r["t"], [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95])
-    assert r.stats["err_v"].peak == s.stats["err_v"].peak
-    assert r.meta["scenario"] == "unit"
+    assert r.headers == HEADERS
+    # Times are the exact decimals k·h (0.3, not 0.30000000000000004).
+    assert list(r["t"]) == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95]
     assert r["truth_r_x"][0] == truth[0]              # 17 digits: exact round trip
 
 
-def test_window_peaks_leave_out_the_start_but_peaks_do_not(tmp_path):
+def test_the_peak_leaves_out_the_start_up_which_is_kept_apart(tmp_path):
     rng = np.random.default_rng(2)
     x = _state(rng, 1)[0]
-    w = ResultsWriter(tmp_path / "r.csv", {}, record_every=5, chunk=7, window_start=0.05)
+    w = ResultsWriter(tmp_path / "r.csv", 0.01, record_every=5, chunk=7)
     for k in range(30):
         nav = x.copy()
         nav[3] += 1e-3 if k == 1 else 1e-9 * k          # a start-up spike at t = 0.01 s
-        w.add(k, 0.01 * k, x, nav)
+        if k == 6:
+            nav[3] += 1e-6                              # the first report after the start-up
+        w.add(k, x, nav)
     s = w.finish().stats["err_v"]
-    assert (s.peak, s.t_peak) == (pytest.approx(1e-3), 0.01)
-    assert (s.wpeak, s.t_wpeak) == (pytest.approx(29e-9), 0.29)
-    r = read_results(tmp_path / "r.csv").stats["err_v"]
-    assert (r.peak, r.wpeak) == (s.peak, s.wpeak)
+    assert (s.startup, s.t_startup) == (pytest.approx(1e-3), 0.01)
+    assert (s.peak, s.t_peak) == (pytest.approx(1e-6 + 6e-9), 0.06)
+    assert s.final == pytest.approx(29e-9)
 
 
 def test_an_aborted_file_stays_partial_and_readable(tmp_path):
     rng = np.random.default_rng(1)
     path = tmp_path / "r.csv"
     path.write_text("an older complete result that must not survive\n")
-    w = ResultsWriter(path, {}, record_every=1, chunk=8)
+    w = ResultsWriter(path, 0.1, record_every=1, chunk=8)
     assert not path.exists()
     x = _state(rng, 1)[0]
     for k in range(20):
-        w.add(k, 0.1 * k, x, x)
+        w.add(k, x, x)
     s = w.abort("interrupted", "stopped by the user (Ctrl-C)")
-    assert not s.complete and not path.exists()
+    assert not s.complete and not path.exists() and s.status == "interrupted"
     r = read_results(w.partial_path)
-    assert not r.complete and r.status.startswith("partial (interrupted")
-    assert r.data.shape == (20, len(COLUMNS))
-    # A writer killed without a footer, its last line cut short, still reads.
+    assert not r.complete and r.status == "partial (no sidecar)"
+    assert r.data.shape == (20, len(HEADERS))
+    # A writer killed with its last line cut short still reads.
     text = w.partial_path.read_text()
-    cut = text[:text.index("# status")]
-    cut = cut + cut.splitlines()[-1][:30]
-    w.partial_path.write_text(cut)
+    w.partial_path.write_text(text + text.splitlines()[-1][:30])
     r = read_results(w.partial_path)
-    assert r.status == "partial (no footer)" and r.data.shape == (20, len(COLUMNS))
+    assert r.status == "partial (no sidecar)" and r.data.shape == (20, len(HEADERS))
 
 
 # --------------------------------------------------------------------------- in-process runs
@@ -146,10 +179,11 @@ def test_every_shipped_scenario_runs_in_process(name, tmp_path):
     assert res.complete and res.results_path == tmp_path / "results.csv"
     assert res.summary.steps == round(1.0 / sc.step)
     assert res.summary.t_end == pytest.approx(1.0)
-    for ch in ERROR_CHANNELS:
-        assert math.isfinite(res.summary.stats[ch].peak), ch
+    for ch, s in res.summary.stats.items():
+        assert math.isfinite(s.peak) and math.isfinite(s.startup), ch
     r = read_results(res.results_path)
-    assert r.complete and r["t"][-1] == pytest.approx(1.0) and r["t"][0] == 0.0
+    assert r.complete and r["t"][-1] == 1.0 and r["t"][0] == 0.0
+    assert r.info["expect"]["verdict"] == ("none" if not sc.expect.bounds() else "not applied")
 
 
 @pytest.mark.parametrize("mode", ["in-process", "fmu"])
@@ -161,9 +195,10 @@ def test_injected_initial_errors_show_at_t0(tmp_path, mode, request):
     res = cosim.run(sc, tmp_path, mode=mode, fmu_dir=fmu_dir, progress=False)
     r = read_results(res.results_path)
     assert r["err_r"][0] == pytest.approx(5.0, abs=1e-6)
-    assert r["err_r_x"][0] == pytest.approx(3.0, abs=1e-6)
-    assert r["err_w_y"][0] == pytest.approx(1e-6, rel=1e-6)
-    assert r["err_att_z"][0] == pytest.approx(2e-5, rel=1e-6)
+    assert r["err_r_ecef_x"][0] == pytest.approx(3.0, abs=1e-6)
+    assert r["err_w_body_y"][0] == pytest.approx(1e-6, rel=1e-6)
+    assert r["err_att"][0] == pytest.approx(2e-5, rel=1e-6)
+    assert res.summary.stats["err_r"].startup == pytest.approx(5.0, abs=1e-5)
 
 
 @pytest.mark.parametrize("how", ["signal", "exception"])
@@ -184,7 +219,7 @@ def test_ctrl_c_leaves_a_marked_partial_file(tmp_path, how):
     assert res.results_path.name == "results.csv.partial"
     assert not (tmp_path / "results.csv").exists()
     r = read_results(res.results_path)
-    assert not r.complete and "interrupted" in r.status and "Ctrl-C" in r.status
+    assert not r.complete and r.status == "interrupted" and "Ctrl-C" in r.info["reason"]
     assert 2.0 <= r["t"][-1] <= 2.6                   # stopped near step 250, not at the end
     assert res.summary.stats["err_r"].peak > 0
 
@@ -205,7 +240,7 @@ def test_a_navigator_failure_leaves_a_marked_partial_file(tmp_path, monkeypatch)
         cosim.run(sc, tmp_path, mode="in-process", progress=False)
     assert not (tmp_path / "results.csv").exists()
     r = read_results(tmp_path / "results.csv.partial")
-    assert r.status.startswith("partial (failed")
+    assert r.status == "failed" and "t = 1.2 s" in r.info["reason"]
 
 
 def test_progress_bar_only_when_asked_or_on_a_terminal(tmp_path, capsys):
@@ -251,7 +286,7 @@ def test_every_shipped_scenario_runs_through_the_fmus(name, tmp_path, built_fmus
     b = cosim.run(sc, tmp_path / "py", mode="in-process", progress=False)
     assert a.complete and a.summary.steps == b.summary.steps
     ra, rb = read_results(a.results_path), read_results(b.results_path)
-    assert ra.meta["mode"] == "fmu"
+    assert ra.info["settings"]["mode"] == "fmu"
     np.testing.assert_allclose(ra.data, rb.data, rtol=0, atol=1e-9)
 
 
@@ -261,18 +296,17 @@ def test_flight_120s_through_the_fmus_meets_the_core_thresholds(tmp_path, built_
     a = cosim.run(sc, tmp_path / "fmu", mode="fmu", fmu_dir=built_fmus, progress=False)
     s = a.summary.stats
     assert a.complete and a.summary.steps == 12000
-    # Peaks over every step after the start-up (flight.toml: [expect] after = 0.1 s;
-    # measured 1.0e-7 m, 4.9e-10 m/s, 3.4e-13 rad) against the core round-trip thresholds.
-    assert a.summary.window_start == 0.1
-    assert s["err_r"].wpeak <= FLIGHT_POSITION_M
-    assert s["err_v"].wpeak <= FLIGHT_VELOCITY_M_S
-    assert s["err_att"].wpeak <= FLIGHT_ATTITUDE_RAD
-    assert a.violations() == []
+    # Peaks over every step after the start-up (measured 1.0e-7 m, 4.9e-10 m/s,
+    # 3.4e-13 rad) against the core round-trip thresholds.
+    assert s["err_r"].peak <= FLIGHT_POSITION_M
+    assert s["err_v"].peak <= FLIGHT_VELOCITY_M_S
+    assert s["err_att"].peak <= FLIGHT_ATTITUDE_RAD
+    assert a.violations() == [] and a.verdict().state == "not applied"
     # The FMU path loses nothing against the in-process navigator.
     b = cosim.run(sc, tmp_path / "py", mode="in-process", progress=False)
     ra, rb = read_results(a.results_path), read_results(b.results_path)
-    nav_r = [COLUMNS.index(f"nav_r_{a}") for a in "xyz"]
-    assert np.abs(ra.data[:, nav_r] - rb.data[:, nav_r]).max() <= 1e-9
+    nav_r = np.column_stack([ra[f"nav_r_{a}"] - rb[f"nav_r_{a}"] for a in "xyz"])
+    assert np.abs(nav_r).max() <= 1e-9
     for ch in ("err_r", "err_v", "err_att", "err_w"):
         assert a.summary.stats[ch].peak == pytest.approx(b.summary.stats[ch].peak,
                                                          rel=1e-6, abs=1e-15)

@@ -54,7 +54,7 @@ def test_every_shipped_scenario_loads(name):
     assert load(f"{name}.toml") == sc          # the .toml suffix is accepted too
 
 
-def test_paper_equator_is_the_seeds_case():
+def test_paper_equator_is_the_papers_case():
     sc = load("paper_equator")
     assert isinstance(sc.field.base, gravity.PointMass)
     assert sc.field.base.mu == 3.986004418e14 and sc.field.base.radius == 6371e3
@@ -74,7 +74,7 @@ def test_stationary_lasts_several_schuler_periods():
     assert load("stationary").duration >= 3 * 5064
 
 
-def test_noisy_flight_has_the_seeds_resolution_and_noise():
+def test_noisy_flight_has_the_papers_resolution_and_noise():
     e = load("noisy_flight").gradiometer.errors
     assert e.resolution == 1e-12 and e.noise_psd > 0
 
@@ -92,8 +92,28 @@ def test_load_a_file_by_path(tmp_path):
 def test_unknown_scenario_name_suggests_the_closest():
     with pytest.raises(ScenarioError, match="did you mean 'flight'"):
         load("flihgt")
-    with pytest.raises(ScenarioError, match="no such scenario"):
-        load("no/such/file.toml")
+
+
+def test_a_missing_path_is_a_missing_file_not_a_scenario_name():
+    with pytest.raises(ScenarioError) as info:
+        load("../x/missing.toml")
+    msg = str(info.value)
+    assert msg.startswith("../x/missing.toml: no such file")
+    assert "did you mean" not in msg and "shipped" not in msg
+
+
+def test_a_folder_is_refused_pointing_at_its_files_and_at_ggins_scenarios(tmp_path):
+    (tmp_path / "a.toml").write_text(MINIMAL)
+    with pytest.raises(ScenarioError) as info:
+        load(tmp_path)
+    msg = str(info.value)
+    assert "a folder, not a scenario" in msg and str(tmp_path / "a.toml") in msg
+    assert "ggins scenarios" in msg
+
+
+def test_a_key_in_the_wrong_case_gets_a_suggestion():
+    msg = refused(MINIMAL + "\n[gradiometer]\nl = 0.1\n")
+    assert "gradiometer.l" in msg and "did you mean 'L'" in msg
 
 
 # --------------------------------------------------------------------------- refused
@@ -161,8 +181,8 @@ def test_nested_tables_and_vectors_are_checked():
     assert "expect.position_m" in msg and "did you mean 'position'" in msg
     msg = refused(MINIMAL + "\n[expect]\nposition = -1.0\n")
     assert "expect.position" in msg and "positive" in msg
-    msg = refused(MINIMAL + "\n[expect]\nafter = 5.0\n")           # duration is 1 s
-    assert "expect.after" in msg and "duration" in msg
+    msg = refused(MINIMAL + "\n[expect]\nafter = 0.1\n")      # one peak: no window of its own
+    assert "expect.after" in msg and "unknown key" in msg
 
 
 def test_values_refused_by_a_core_constructor_name_the_table():
@@ -215,6 +235,51 @@ def test_every_instrument_error_field_is_a_valid_key():
 
 def test_run_overrides_are_validated():
     sc = load("flight").with_run(duration=2.0, step=0.02)
-    assert (sc.duration, sc.step, sc.record_every) == (2.0, 0.02, 5)
+    assert (sc.duration, sc.step, sc.record_every, sc.n_steps) == (2.0, 0.02, 5, 100)
+    assert sc.overrides == {"duration": 2.0, "step": 0.02} and not sc.bounds_hold
+    assert load("flight").with_run(record_interval=1.0).bounds_hold
     with pytest.raises(ScenarioError, match="--duration"):
         load("flight").with_run(duration=-1.0)
+
+
+# --------------------------------------------------------------------------- whole steps
+
+def _why(**run):
+    with pytest.raises(ScenarioError) as info:
+        load("flight").with_run(**run)
+    return str(info.value)
+
+
+def test_a_duration_that_is_no_whole_number_of_steps_is_refused_saying_what_would_be():
+    msg = _why(duration=10.0, step=0.03)          # 333.3 steps: it ran to 9.99 s
+    assert "--duration 10 is not a whole number of steps of 0.03 s" in msg
+    assert "--duration 9.99 or 10.02 would be" in msg and "--step 0.02 or 0.04" in msg
+    msg = _why(duration=10.005)                   # it ran to 10.01 s
+    assert "--duration 10.005" in msg and "10 or 10.01 would be" in msg
+
+
+def test_a_step_that_does_not_divide_the_scenario_is_refused_saying_which_would():
+    msg = _why(step=0.07)                         # 600 s / 0.07 s = 8571.4
+    assert "the scenario's duration (600 s, flight.toml)" in msg
+    assert "--step 0.06 or 0.08 would divide it" in msg
+    msg = _why(step=0.04)                         # 600 s divides, the 0.1 s rows do not
+    assert "the scenario's record_interval (0.1 s, flight.toml)" in msg
+    assert "--record-interval 0.08 or 0.12 would be" in msg
+
+
+def test_a_record_interval_that_is_no_whole_number_of_steps_is_refused():
+    msg = _why(record_interval=0.015)             # it recorded every 0.02 s
+    assert "--record-interval 0.015 is not a whole number of steps of 0.01 s" in msg
+    assert "--record-interval 0.01 or 0.02 would be" in msg
+
+
+@pytest.mark.parametrize("key, value, fix", [
+    ("duration", "120.005", "120 or 120.01 would be"),    # it ran to 120 s
+    ("record_interval", "0.015", "0.01 or 0.02 would be"),
+])
+def test_a_file_whose_times_are_no_whole_number_of_steps_is_refused(key, value, fix):
+    text = MINIMAL.replace("duration = 1.0", f"duration = 1.0\n{key} = {value}") \
+        if key != "duration" else MINIMAL.replace("duration = 1.0", f"duration = {value}")
+    msg = refused(text)
+    assert f"my/bad.toml: {key}: {value} s is not a whole number of steps of 0.01 s" in msg
+    assert fix in msg
