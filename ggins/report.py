@@ -58,7 +58,7 @@ def _bound_cell(channel: str, bounds: dict[str, float], verdict) -> str:
         state = verdict.state if verdict is not None else ""
     else:
         state = "FAIL" if any(v.name == name for v in verdict.violations) else "met"
-    return f"≤ {bounds[name]:.0e} {state}".rstrip()
+    return f"≤ {bounds[name]:g} {state}".rstrip()
 
 
 def error_table(summary: Summary, bounds: dict[str, float] | None = None,
@@ -142,7 +142,8 @@ def _time_axis(t_end: float) -> tuple[float, str]:
 
 
 def _envelope(x: np.ndarray, block: int) -> np.ndarray:
-    """Max per block of rows (the whole run drawn in at most _MAX_POINTS points)."""
+    """Max per block of rows (the whole run drawn in at most _MAX_POINTS points; times
+    are drawn at the end of each block)."""
     if block == 1:
         return x
     n = len(x) // block * block
@@ -150,7 +151,9 @@ def _envelope(x: np.ndarray, block: int) -> np.ndarray:
     return np.concatenate([head, x[n:].max(keepdims=True)]) if n < len(x) else head
 
 
-_MAX_POINTS = 5000
+#: Most points per trace: rows are drawn as the maxima of blocks of rows (the envelope
+#: of |error|), so that errors flipping between 1 and 3 ulp draw a line, not a block.
+_MAX_POINTS = 800
 _COLOURS = ("k", "tab:blue", "tab:red", "tab:green")
 
 
@@ -159,8 +162,8 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     """PNG of the error channels of :data:`ROWS` against time, log scale, one panel per
     quantity, drawing what the table reports.
 
-    Each trace is the recorded rows after the start-up, as block maxima when there
-    are many; a filled marker is the channel's peak (over every step) and a hollow
+    Each trace is the recorded rows after the start-up, as block maxima (the envelope
+    of |error|) when there are many; a filled marker is the channel's peak (over every step) and a hollow
     one its start-up peak; values at or below the float64 floor are drawn as the
     floor (grey); identically zero channels are named "≡ 0" instead of drawn; an
     ``[expect]`` bound is a dashed line on its channel. The title gives the
@@ -179,6 +182,10 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     truth = np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES])
     nav = np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
     floors = float_floor(truth, nav)
+
+    def at_floor(q, when, value):
+        """A value drawn no lower than the float64 floor of quantity q at that time."""
+        return max(value, float(np.interp(when, t, floors[q])))
     block = max(1, -(-int(after.sum()) // _MAX_POINTS))
     unit_s, tunit = _time_axis(float(t[-1]) if len(t) else 1.0)
     ta = _envelope(t[after], block) / unit_s if after.any() else np.empty(0)
@@ -198,13 +205,12 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
             y = np.maximum(_envelope(np.abs(res[ch][after]), block), floor)
             ax.semilogy(ta, y, lw=1.4 if colour == "k" else 0.9, color=colour, label=label)
             drawn.append(y)
-            if s is not None and math.isfinite(s.peak):
-                ax.plot(s.t_peak / unit_s, max(s.peak, np.interp(s.t_peak / unit_s, ta, floor)),
-                        "o", color=colour, ms=5)
-                drawn.append([s.peak])
-            if s is not None and math.isfinite(s.startup) and s.startup > 0:
-                ax.plot(s.t_startup / unit_s, s.startup, "o", mfc="none", color=colour, ms=6)
-                drawn.append([s.startup])
+            for value, when, face in ((s.peak, s.t_peak, colour),
+                                      (s.startup, s.t_startup, "none")) if s else ():
+                if math.isfinite(value) and math.isfinite(when):
+                    value = at_floor(q, when, value)
+                    ax.plot(when / unit_s, value, "o", color=colour, mfc=face, ms=5.5)
+                    drawn.append([value])
             if ch == "err_r_d" and after.sum() >= 10:
                 _draw_divergence(ax, t[after], res[ch][after], unit_s, omega0, colour)
         if len(floor):
@@ -214,7 +220,7 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
             note = f" ({verdict.state})" if verdict is not None and verdict.state in (
                 "not applied", "not checked") else ""
             ax.axhline(bounds[name], color="tab:red", ls="--", lw=1.0,
-                       label=f"[expect] {name} ≤ {bounds[name]:.0e}{note}")
+                       label=f"[expect] {name} ≤ {bounds[name]:g}{note}")
             drawn.append([bounds[name]])
         if zero:
             ax.plot([], [], " ", label=f"{', '.join(zero)} ≡ 0")
@@ -234,8 +240,8 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     period = f"; Schuler period 2π/ω₀ = {2 * math.pi / omega0 / 60:.1f} min (dotted)" \
         if math.isfinite(omega0) and omega0 > 0 else ""
     axs[-1].set_xlabel(f"t [{tunit}]{period}")
-    fig.suptitle(_title(res, scenario, verdict), fontsize=9.5, x=0.02, ha="left")
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.suptitle(_title(res, scenario, verdict), fontsize=9.5, x=0.02, ha="left", y=0.995)
+    fig.tight_layout(rect=(0, 0, 1, 0.955))
     png_path = Path(png_path)
     tmp = png_path.with_name(png_path.name + ".partial")
     fig.savefig(tmp, dpi=100, format="png")
@@ -286,8 +292,9 @@ def _title(res, scenario, verdict) -> str:
     instrument = instrument_text(scenario.gradiometer.errors) if scenario is not None else ""
     first = f"{name}: {status.upper() if status != 'complete' else status}, {dur} s at " \
             f"h = {step} s ({settings.get('mode', '?')}); {instrument}"
-    return (f"{first}\n{verdict_text}\nnavigation − truth; {AXES_NOTE}; "
-            f"● peak, ○ start-up peak (first {STARTUP_REPORTS} reports)")
+    return (f"{first}\n{verdict_text}\nnavigation − truth: {AXES_NOTE}\n"
+            f"● peak (over every step after the start-up), ○ start-up peak (first "
+            f"{STARTUP_REPORTS} reports); values at the float64 floor are drawn on it")
 
 
 # --------------------------------------------------------------------------- JUnit

@@ -1,19 +1,20 @@
-"""Error analysis of the gyro-free navigator (seed eqs. 15-16 and beyond).
+"""Error analysis of the gyro-free navigator (Tsai 1998, eqs. 15-16 and beyond).
 
-- ``eq16``: the seed's equatorial error equations, its printed closed-form solutions,
+- ``eq16``: the paper's equatorial error equations, its printed closed-form solutions,
   the exact constant-coefficient linearisation they approximate and their first-order
   correction in v₀/R;
 - ``linear``: the complete linearised error model (Jacobian of the navigation
   equations along any truth trajectory) and linear noise-covariance propagation;
 - ``sources``: the nine instrument errors and their injection into the readings;
 - ``analysis``: nonlinear co-simulation runs compared with these models;
-- ``resolution``: the seed's accelerometer-resolution claims as a calculation;
+- ``plots``: one figure per source, the nine channels;
+- ``resolution``: the paper's accelerometer-resolution claims as a calculation;
 - ``cli``: the ``ggins errors`` command (``cli_main``).
 
 The noise Monte-Carlo against the linear covariance is ``ggins.montecarlo``.
 
 Channels everywhere: ``rx ry rz vx vy vz gx gy gz`` [m, m/s, m/s²] on body-parallel
-axes (the seed's case: x along track, z up).
+axes (the paper's case: x along track, z up).
 """
 from .cli import cli_main
 from .eq16 import CHANNELS, EquatorialCase, eq16_closed_form, exact_equatorial_rhs, solve_constant_linear
