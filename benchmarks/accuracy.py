@@ -1,41 +1,114 @@
-"""Navigator accuracy with ideal readings: the figures of the README's accuracy table.
+"""The README's accuracy table, measured on the shipped scenarios.
 
-    python -m benchmarks.accuracy            # all cases (about 3 minutes)
-    python -m benchmarks.accuracy tumbling   # one case
+    python -m benchmarks.accuracy                 # every case, then the order check
+    python -m benchmarks.accuracy tumbling order  # some of them
+    python -m benchmarks.accuracy --help
 
-Truth readings from the exact model drive the in-process navigator with FMI
-semantics (the reading at t drives the step from t); peaks over the run after the
-start-up (the first ORDER reports are extrapolations from fewer samples).
+Each case is a ``ggins run`` (named in the table) through the project's master,
+in process: the FMU path gives bit-identical numbers (tests/test_cosim.py compares
+the two). The figures are those ``ggins run`` prints, with the same definitions
+(``ggins.results``): peaks over every step after the start-up, r and v on local-level
+axes at the true position, horizontal (the norm of north and east) and vertical
+(down). The start-up column is the largest |δv| over the first six reports. The
+printed table is Markdown, to paste into the README as it is.
 """
+from __future__ import annotations
+
+import argparse
 import sys
+import tempfile
 
-from ggins.gradiometer import Gradiometer
-from ggins.gravity import BuriedMass, GravityField, PointMass, ZonalEarth
-from ggins.roundtrip import navigate, peak_errors
-from ggins.trajectory import EquatorialCruise, Flight, Stationary, Tumbling
-from ggins.truth import Truth
-
-_FIELD = GravityField(ZonalEarth(), (BuriedMass(45.1, 10.1, 8000.0, 5e14),))
-
-#: name -> (trajectory, field, duration [s], step [s])
+#: name → (scenario, run overrides, what the row shows).
 CASES = {
-    "flight_600s": (Flight(), _FIELD, 600.0, 0.01),
-    "flight_3600s": (Flight(), _FIELD, 3600.0, 0.01),
-    "tumbling_120s": (Tumbling(), _FIELD, 120.0, 0.01),
-    "equator_300s": (EquatorialCruise(), GravityField(PointMass(), omega_e=0.0), 300.0, 0.01),
-    "stationary_300s": (Stationary(), _FIELD, 300.0, 0.01),
-    "flight_300s_h0.04": (Flight(), _FIELD, 300.0, 0.04),
-    "flight_300s_h0.02": (Flight(), _FIELD, 300.0, 0.02),
+    "flight": ("flight", {}, "flight, rotating J2–J4 Earth, two anomalies"),
+    "flight_1h": ("flight", {"duration": 3600.0}, "the same flight for an hour"),
+    "tumbling": ("tumbling", {}, "tumbling, ≈1 rad/s, ≈2 rad/s²"),
+    "paper_equator": ("paper_equator", {}, "the paper's equatorial case"),
+    "noisy_flight": ("noisy_flight", {}, "flight, the paper's instrument (1e-12 m/s²)"),
+    "stationary": ("stationary", {}, "at rest, 3 Schuler periods (diverges)"),
 }
+#: The order check: the flight's peak position error at two steps, over 300 s.
+ORDER_STEPS = (0.04, 0.02)
+ORDER_RUN = {"duration": 300.0, "record_interval": 0.2}
+
+COLUMNS = (("position, horizontal", "err_r_h", "m"), ("position, vertical", "err_r_d", "m"),
+           ("velocity, horizontal", "err_v_h", "m/s"), ("velocity, vertical", "err_v_d", "m/s"),
+           ("attitude", "err_att", "rad"), ("rate", "err_w", "rad/s"))
 
 
-def main(names):
-    for name in names or CASES:
-        trajectory, field, duration, h = CASES[name]
-        trip = navigate(Truth(trajectory, field, Gradiometer(), h), duration)
-        print(f"{name:20s} " + "  ".join(f"{k} {v:.2g}" for k, v in peak_errors(trip).items())
-              + f"  us_per_step {trip.us_per_step:.1f}", flush=True)
+def _number(x: float, unit: str = "") -> str:
+    """Two significant digits, exponent without padding: 2.6e-6 m."""
+    mantissa, _, exponent = f"{x:.1e}".partition("e")
+    text = f"{mantissa}e{int(exponent)}" if exponent else mantissa
+    return f"{text} {unit}".strip()
+
+
+def _run(scenario_name: str, overrides: dict):
+    from ggins import cosim, scenario
+
+    sc = scenario.load(scenario_name).with_run(**overrides)
+    with tempfile.TemporaryDirectory(prefix="ggins-accuracy-") as out:
+        result = cosim.run(sc, out, mode="in-process", progress=False)
+    if not result.complete:
+        raise RuntimeError(f"{scenario_name}: the run did not complete ({result.status})")
+    return sc, result.summary
+
+
+def _command(scenario_name: str, overrides: dict) -> str:
+    from ggins import timegrid
+
+    options = "".join(f" --{k.replace('_', '-')} {timegrid.text(v)}" for k, v in overrides.items())
+    return f"`ggins run {scenario_name}{options}`"
+
+
+def row(name: str) -> str:
+    """One Markdown row of the table for case ``name``."""
+    from ggins import timegrid
+
+    scenario_name, overrides, what = CASES[name]
+    sc, summary = _run(scenario_name, overrides)
+    head = (f"| {what}, {timegrid.text(sc.duration)} s at {timegrid.text(1 / sc.step)} Hz | "
+            f"{_command(scenario_name, overrides)} |")
+    cells = [_number(summary.stats[ch].peak, unit) for _, ch, unit in COLUMNS]
+    v = summary.stats["err_v"]
+    cells.append(f"{_number(v.startup, 'm/s')} at {timegrid.text(v.t_startup)} s")
+    return head + " " + " | ".join(cells) + " |"
+
+
+def header() -> str:
+    names = ["case", "run"] + [c for c, _, _ in COLUMNS] + ["start-up velocity"]
+    return "| " + " | ".join(names) + " |\n|" + "---|" * len(names)
+
+
+def order_line() -> str:
+    """The flight's peak |δr| at h = 0.04 s over that at 0.02 s (300 s): 2⁶ = 64 at sixth order."""
+    peaks = [_run("flight", dict(ORDER_RUN, step=h))[1].stats["err_r"].peak for h in ORDER_STEPS]
+    return (f"Order: the peak |δr| of the 300 s flight at h = {ORDER_STEPS[0]} s is "
+            f"{peaks[0] / peaks[1]:.0f} times that at h = {ORDER_STEPS[1]} s (sixth order: "
+            f"2⁶ = 64).")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m benchmarks.accuracy",
+        description="Print the README's accuracy table (Markdown), measured on the shipped "
+                    "scenarios, and the order check. Cases: " + ", ".join(CASES) + ", order.")
+    p.add_argument("cases", nargs="*", metavar="CASE",
+                   help="cases to run (default: all, then the order check)")
+    args = p.parse_args(argv)
+    unknown = [c for c in args.cases if c not in (*CASES, "order")]
+    if unknown:
+        p.error(f"unknown case {', '.join(unknown)} (cases: {', '.join(CASES)}, order)")
+    chosen = args.cases or [*CASES, "order"]
+    rows = [name for name in chosen if name in CASES]
+    if rows:
+        print(header(), flush=True)
+        for name in rows:
+            print(row(name), flush=True)
+    if "order" in chosen:
+        print(("\n" if rows else "") + order_line(), flush=True)
+    return 0
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    sys.exit(main())
