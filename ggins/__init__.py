@@ -1,7 +1,7 @@
 """ggins: a gyro-free strapdown inertial navigator on a canonical gravity gradiometer.
 
 Source: Tsai Tijing (1998), strapdown gyro-free INS on a "canonical gravity
-gradiometer" (the *seed*). Equation numbers in this package are the seed's.
+gradiometer" (*the paper*). Equation numbers in this package are the paper's.
 
 Conventions (the contract every module follows)
 ------------------------------------------------
@@ -9,8 +9,10 @@ Frames
     E   Earth-fixed (ECEF): origin at the Earth's centre, z along the Earth rate,
         x through Greenwich.
     B   body frame, origin O at the gradiometer centre. Body axes are vehicle-fixed;
-        in the seed's equatorial case x is along track, z up, y = z × x.
-    "body-parallel": geocentric frame with axes parallel to B (the seed's eqs. 3-16).
+        in the paper's equatorial case x is along track, z up, y = z × x.
+    "body-parallel": geocentric frame with axes parallel to B (the paper's eqs. 3-16).
+    N   local level (north, east, down) at a point: geodetic, ``ggins.earth.C_en``;
+        the errors ``ggins run`` reports are resolved on it at the true position.
 Naming
     A vector carries its frame as a suffix: ``r_e`` (position of O, E axes),
     ``v_e`` (velocity of O relative to the Earth, E axes), ``g_e`` (gravity
@@ -25,11 +27,11 @@ Instrument
     18 single-axis accelerometers as six triads at ±L/2 on the body axes:
     triad 1 at −L/2·x̂, 2 at +L/2·x̂, 3 at −L/2·ŷ, 4 at +L/2·ŷ, 5 at −L/2·ẑ,
     6 at +L/2·ẑ. Triad i measures the specific force at its own position on body
-    axes (seed eq. 6); the 18 readings are ordered a1_x, a1_y, a1_z, …, a6_z.
+    axes (the paper's eq. 6); the 18 readings are ordered a1_x, a1_y, a1_z, …, a6_z.
 Sign of A
-    Column k of M = (f_{k+} − f_{k−}) / L equals Ω² + Ω̇ − T.  The seed's
+    Column k of M = (f_{k+} − f_{k−}) / L equals Ω² + Ω̇ − T.  The paper's
     A (eq. 7) is A = T − Ω² − Ω̇ = −M; eq. 8 printed literally is −Aᵀ (a sign
-    conflict in the seed, see the design notes).  Ω = [w_b ×].
+    conflict in the paper, see the README, "The system").  Ω = [w_b ×].
 Time semantics
     Streaming, FMI co-simulation: the reading handed in before a step from t to
     t + h is the reading at t; the state reported after the step is at t + h.

@@ -23,9 +23,10 @@ from .errors.analysis import SimSettings, equatorial_truth, run_navigation
 from .errors.eq16 import CHANNELS, EquatorialCase
 from .errors.linear import LinearModel, body_parallel
 
-#: Root two-sided PSD of the reading noise [m/s²/√Hz] at the seed's resolution: at a
-#: 1 s sample interval each reading has σ = 1e-12 m/s², the seed's 1e-12…1e-14 m/s².
-SEED_NOISE_PSD = 1e-12
+#: Root two-sided PSD of the reading noise [m/s²/√Hz] at the paper's resolution: at a
+#: 1 s sample interval each reading has σ = 1e-12 m/s², the coarsest of the paper's
+#: 1e-12…1e-14 m/s².
+PAPER_NOISE_PSD = 1e-12
 
 
 def _task(case: EquatorialCase, settings: SimSettings, noise_psd: float, seed: int,
@@ -92,7 +93,7 @@ class MonteCarloResult:
         return "\n".join(lines)
 
 
-def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duration: float | None = None,
+def run_monte_carlo(n_runs: int = 16, noise_psd: float = PAPER_NOISE_PSD, duration: float | None = None,
                     step: float = 1.0, record: float = 1.0, decimate: int = 10,
                     case: EquatorialCase = EquatorialCase(), backend: str = "direct",
                     fmu_dir=None, scheduler: str | None = None, n_workers: int = 2,

@@ -107,11 +107,11 @@ def _write_json(doc, spec, out_dir: Path):
 
 
 def _monte_carlo(args, case, out_dir):
-    from ..montecarlo import SEED_NOISE_PSD, run_monte_carlo
+    from ..montecarlo import PAPER_NOISE_PSD, run_monte_carlo
 
     if args.monte_carlo < 2:
         raise ValueError(f"--monte-carlo needs at least 2 runs, got {args.monte_carlo}")
-    res = run_monte_carlo(n_runs=args.monte_carlo, noise_psd=args.noise_psd or SEED_NOISE_PSD,
+    res = run_monte_carlo(n_runs=args.monte_carlo, noise_psd=args.noise_psd or PAPER_NOISE_PSD,
                           duration=_duration(args, case), step=args.step, record=args.step,
                           case=case, backend=args.backend, fmu_dir=args.fmu_dir,
                           scheduler=args.scheduler, n_workers=args.workers,
