@@ -77,9 +77,11 @@ def plot(results: list[CaseResult], out_dir: Path, settings_text: str = "") -> l
                         (line,) = ax.plot(tm, series[key] * factor, label=label, **style)
                         handles.setdefault(key, (line, label))
                 if zero:                       # named in the title, off the data
-                    title += "; " + " and ".join(_SHORT[k] for k in zero) + " ≡ 0"
+                    models = [k for k in zero if k != "sim"]
+                    title += "; " + ("every model" if len(models) == len(SERIES) - 1
+                                     else ", ".join(_SHORT[k] for k in zero)) + " ≡ 0"
                 ax.ticklabel_format(axis="y", useOffset=False, style="plain")
-            ax.set_title(title, fontsize=10)
+            ax.set_title(title, fontsize=9.5)
             ax.grid(alpha=0.3)
             if j // 3 == 2:
                 ax.set_xlabel("t [min]")
