@@ -163,10 +163,10 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     quantity, drawing what the table reports.
 
     Each trace is the recorded rows after the start-up, as block maxima (the envelope
-    of |error|) when there are many; a filled marker is the channel's peak (over every step) and a hollow
-    one its start-up peak; values at or below the float64 floor are drawn as the
-    floor (grey); identically zero channels are named "≡ 0" instead of drawn; an
-    ``[expect]`` bound is a dashed line on its channel. The title gives the
+    of |error|) when there are many; a filled marker is the channel's peak (over every
+    step) and a hollow one its start-up peak; values at or below the float64 floor are
+    drawn as the floor (grey); identically zero channels are named "≡ 0" instead of
+    drawn; an ``[expect]`` bound is a dashed line on its channel. The title gives the
     duration, step, instrument, random seed and verdict; long runs are drawn in
     minutes or hours with the Schuler period marked; where the vertical position
     diverges, its measured e-folding rate is drawn against √2·ω₀.
@@ -176,70 +176,14 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     import matplotlib.pyplot as plt
 
     res = read_results(results_path)
-    t = res["t"]
-    h = float(res.info.get("settings", {}).get("step", t[1] - t[0] if len(t) > 1 else 1.0))
-    after = t > (STARTUP_REPORTS - 1) * h * (1 + 1e-9)
-    truth = np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES])
-    nav = np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
-    floors = float_floor(truth, nav)
-
-    def at_floor(q, when, value):
-        """A value drawn no lower than the float64 floor of quantity q at that time."""
-        return max(value, float(np.interp(when, t, floors[q])))
-    block = max(1, -(-int(after.sum()) // _MAX_POINTS))
-    unit_s, tunit = _time_axis(float(t[-1]) if len(t) else 1.0)
-    ta = _envelope(t[after], block) / unit_s if after.any() else np.empty(0)
-    omega0 = float(schuler_frequency(truth[0, 6:9], truth[0, 0:3])) if len(t) else math.nan
-    bounds = scenario.expect.bounds() if scenario is not None else {}
-
+    view = _View(res, scenario, verdict)
     fig, axs = plt.subplots(len(ROWS), 1, figsize=(11, 13), sharex=True)
-    for ax, (q, channels) in zip(axs, ROWS.items()):
-        what, unit = QUANTITIES[q]
-        floor = _envelope(floors[q][after], block) if after.any() else np.empty(0)
-        zero, drawn = [], []
-        for (ch, label, plotted), colour in zip([c for c in channels if c[2]], _COLOURS):
-            s = res.stats.get(ch)
-            if s is not None and s.peak == 0 and s.startup == 0:
-                zero.append(label)
-                continue
-            y = np.maximum(_envelope(np.abs(res[ch][after]), block), floor)
-            ax.semilogy(ta, y, lw=1.4 if colour == "k" else 0.9, color=colour, label=label)
-            drawn.append(y)
-            for value, when, face in ((s.peak, s.t_peak, colour),
-                                      (s.startup, s.t_startup, "none")) if s else ():
-                if math.isfinite(value) and math.isfinite(when):
-                    value = at_floor(q, when, value)
-                    ax.plot(when / unit_s, value, "o", color=colour, mfc=face, ms=5.5)
-                    drawn.append([value])
-            if ch == "err_r_d" and after.sum() >= 10:
-                _draw_divergence(ax, t[after], res[ch][after], unit_s, omega0, colour)
-        if len(floor):
-            ax.semilogy(ta, floor, color="0.6", lw=0.8, ls="--", label="float64 floor")
-        name = _BOUND_OF_QUANTITY.get(q)
-        if name in bounds:
-            note = f" ({verdict.state})" if verdict is not None and verdict.state in (
-                "not applied", "not checked") else ""
-            ax.axhline(bounds[name], color="tab:red", ls="--", lw=1.0,
-                       label=f"[expect] {name} ≤ {bounds[name]:g}{note}")
-            drawn.append([bounds[name]])
-        if zero:
-            ax.plot([], [], " ", label=f"{', '.join(zero)} ≡ 0")
-        if drawn:
-            values = np.concatenate([np.ravel(d) for d in drawn])
-            values = values[np.isfinite(values) & (values > 0)]
-            if values.size:
-                ax.set_ylim(values.min() / 3, values.max() * 3)
-        else:
-            ax.text(0.5, 0.5, f"{what} errors ≡ 0 at every step", transform=ax.transAxes,
-                    ha="center", va="center")
-            ax.set_yticks([])
-        ax.set_ylabel(f"{what} [{unit_text(unit)}]")
-        ax.grid(True, which="major", alpha=0.3)
-        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
-    _mark_schuler(axs, omega0, unit_s, float(t[-1]) if len(t) else 0.0)
-    period = f"; Schuler period 2π/ω₀ = {2 * math.pi / omega0 / 60:.1f} min (dotted)" \
-        if math.isfinite(omega0) and omega0 > 0 else ""
-    axs[-1].set_xlabel(f"t [{tunit}]{period}")
+    for ax, q in zip(axs, ROWS):
+        _panel(ax, res, q, view)
+    _mark_schuler(axs, view)
+    period = (f"; Schuler period 2π/ω₀ = {2 * math.pi / view.omega0 / 60:.1f} min (dotted)"
+              if view.omega0 > 0 else "")
+    axs[-1].set_xlabel(f"t [{view.time_unit}]{period}")
     fig.suptitle(_title(res, scenario, verdict), fontsize=9.5, x=0.02, ha="left", y=0.995)
     fig.tight_layout(rect=(0, 0, 1, 0.955))
     png_path = Path(png_path)
@@ -250,30 +194,101 @@ def plot_errors(results_path: str | Path, png_path: str | Path, scenario=None,
     return png_path
 
 
-_BOUND_OF_QUANTITY = {"r": "position", "v": "velocity", "g": "gravity", "att": "attitude",
-                      "w": "rate"}
+class _View:
+    """What every panel of a plot shares: the rows after the start-up, the block of the
+    envelope, the time unit, the float64 floors, ω₀, the bounds and the verdict."""
+
+    def __init__(self, res, scenario, verdict):
+        t = res["t"]
+        h = float(res.info.get("settings", {}).get("step", t[1] - t[0] if len(t) > 1 else 1.0))
+        self.t = t
+        self.after = np.round(t / h) >= STARTUP_REPORTS
+        self.block = max(1, -(-int(self.after.sum()) // _MAX_POINTS))
+        self.seconds, self.time_unit = _time_axis(float(t[-1]) if len(t) else 1.0)
+        self.t_drawn = self.envelope(t) / self.seconds
+        truth = np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES])
+        nav = np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES])
+        self.floors = float_floor(truth, nav)
+        self.omega0 = float(schuler_frequency(truth[0, 6:9], truth[0, 0:3])) if len(t) else 0.0
+        self.bounds = scenario.expect.bounds() if scenario is not None else {}
+        self.verdict = verdict
+
+    def envelope(self, x: np.ndarray) -> np.ndarray:
+        """The rows after the start-up, as maxima of blocks of rows."""
+        return _envelope(x[self.after], self.block)
+
+    def at_floor(self, q: str, when: float, value: float) -> float:
+        """A value drawn no lower than the float64 floor of quantity q at that time."""
+        return max(value, float(np.interp(when, self.t, self.floors[q])))
 
 
-def _draw_divergence(ax, t, x, unit_s, omega0, colour) -> None:
+def _panel(ax, res, q: str, view: _View) -> None:
+    """One quantity's panel: its traces, peak and start-up markers, bound and floor."""
+    what, unit = QUANTITIES[q]
+    floor = view.envelope(view.floors[q])
+    zero, drawn = [], []
+    traces = [(ch, label) for ch, label, plotted in ROWS[q] if plotted]
+    for (ch, label), colour in zip(traces, _COLOURS):
+        s = res.stats.get(ch)
+        if s is not None and s.peak == 0 and s.startup == 0:
+            zero.append(label)
+            continue
+        y = np.maximum(view.envelope(np.abs(res[ch])), floor)
+        ax.semilogy(view.t_drawn, y, lw=1.4 if colour == "k" else 0.9, color=colour, label=label)
+        drawn.append(y)
+        markers = ((s.peak, s.t_peak, colour), (s.startup, s.t_startup, "none")) if s else ()
+        for value, when, face in markers:
+            if math.isfinite(value) and math.isfinite(when):
+                value = view.at_floor(q, when, value)
+                ax.plot(when / view.seconds, value, "o", color=colour, mfc=face, ms=5.5)
+                drawn.append([value])
+        if ch == "err_r_d":
+            _draw_divergence(ax, view.t[view.after], res[ch][view.after], view)
+    if len(floor):
+        ax.semilogy(view.t_drawn, floor, color="0.6", lw=0.8, ls="--", label="float64 floor")
+    name = _BOUND_OF[f"err_{q}"]                 # the norm's bound, if any
+    if name in view.bounds:
+        state = view.verdict.state if view.verdict is not None else ""
+        note = f" ({state})" if state in ("not applied", "not checked") else ""
+        ax.axhline(view.bounds[name], color="tab:red", ls="--", lw=1.0,
+                   label=f"[expect] {name} ≤ {view.bounds[name]:g}{note}")
+        drawn.append([view.bounds[name]])
+    if zero:
+        ax.plot([], [], " ", label=f"{', '.join(zero)} ≡ 0")
+    values = np.concatenate([np.ravel(d) for d in drawn]) if drawn else np.empty(0)
+    values = values[np.isfinite(values) & (values > 0)]
+    if values.size:
+        ax.set_ylim(values.min() / 3, values.max() * 3)
+    else:
+        ax.text(0.5, 0.5, f"{what} errors ≡ 0 at every step", transform=ax.transAxes,
+                ha="center", va="center")
+        ax.set_yticks([])
+    ax.set_ylabel(f"{what} [{unit_text(unit)}]")
+    ax.grid(True, which="major", alpha=0.3)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
+
+
+def _draw_divergence(ax, t, x, view: _View) -> None:
     """Where |x| grows exponentially, the fitted e^{λt} beside the paper's √2·ω₀."""
-    rate = efolding_rate(t, x)
+    rate = efolding_rate(t, x) if len(t) >= 10 else None
     if rate is None:
         return
     tail = t >= t[-1] / 2
     c = np.log(np.abs(x[tail][-1])) - rate * t[tail][-1]
-    ax.semilogy(t[tail] / unit_s, np.exp(c + rate * t[tail]), ":", color="tab:orange", lw=2,
-                label=f"e-folding fit: λ = {rate:.4e} /s\n"
-                      f"√2·ω₀ = {math.sqrt(2) * omega0:.4e} /s "
-                      f"(ratio {rate / (math.sqrt(2) * omega0):.4f})")
+    root2 = math.sqrt(2) * view.omega0
+    ax.semilogy(t[tail] / view.seconds, np.exp(c + rate * t[tail]), ":", color="tab:orange",
+                lw=2, label=f"e-folding fit: λ = {rate:.4e} /s\n"
+                            f"√2·ω₀ = {root2:.4e} /s (ratio {rate / root2:.4f})")
 
 
-def _mark_schuler(axs, omega0: float, unit_s: float, t_end: float) -> None:
-    if not (math.isfinite(omega0) and omega0 > 0):
+def _mark_schuler(axs, view: _View) -> None:
+    """Dotted lines at every whole Schuler period 2π/ω₀ within the run."""
+    if not view.omega0 > 0:
         return
-    period = 2 * math.pi / omega0
-    for k in range(1, int(t_end // period) + 1):
+    period = 2 * math.pi / view.omega0
+    for k in range(1, int(view.t[-1] // period) + 1):
         for ax in axs:
-            ax.axvline(k * period / unit_s, color="0.4", ls=":", lw=1.0)
+            ax.axvline(k * period / view.seconds, color="0.4", ls=":", lw=1.0)
 
 
 def _title(res, scenario, verdict) -> str:
