@@ -1,7 +1,7 @@
 """ggins: a gyro-free strapdown inertial navigator on a canonical gravity gradiometer.
 
 Source: Tsai Tijing (1998), strapdown gyro-free INS on a "canonical gravity
-gradiometer" (*the paper*). Equation numbers in this package are the paper's.
+gradiometer" ("the paper"). Equation numbers in this package are the paper's.
 
 Conventions (the contract every module follows)
 ------------------------------------------------
@@ -27,11 +27,11 @@ Instrument
     18 single-axis accelerometers as six triads at ±L/2 on the body axes:
     triad 1 at −L/2·x̂, 2 at +L/2·x̂, 3 at −L/2·ŷ, 4 at +L/2·ŷ, 5 at −L/2·ẑ,
     6 at +L/2·ẑ. Triad i measures the specific force at its own position on body
-    axes (the paper's eq. 6); the 18 readings are ordered a1_x, a1_y, a1_z, …, a6_z.
+    axes (eq. 6); the 18 readings are ordered a1_x, a1_y, a1_z, …, a6_z.
 Sign of A
     Column k of M = (f_{k+} − f_{k−}) / L equals Ω² + Ω̇ − T.  The paper's
     A (eq. 7) is A = T − Ω² − Ω̇ = −M; eq. 8 printed literally is −Aᵀ (a sign
-    conflict in the paper, see the README, "The system").  Ω = [w_b ×].
+    conflict in the paper, see the README's "The system").  Ω = [w_b ×].
 Time semantics
     Streaming, FMI co-simulation: the reading handed in before a step from t to
     t + h is the reading at t; the state reported after the step is at t + h.
