@@ -14,9 +14,9 @@ Times
 Float format and size
     Times and states in the shortest text that reads back to the same double (up to
     17 significant digits: a position of 6.4e6 m keeps its 1e-9 m); error channels to
-    7 significant digits. A row is about 1.2 kB, so the file grows by about 12 kB per
-    second of run at the shipped record interval of 0.1 s: 7 MB for the 600 s flight,
-    43 MB for an hour. The record interval (the scenario's ``record_interval``, or
+    7 significant digits. A row is about 1.15 kB, so the file grows by about 12 kB per
+    second of run at the shipped record interval of 0.1 s (measured: 6.9 MB for the
+    600 s flight, 41.8 MB for an hour). The record interval (the scenario's ``record_interval``, or
     ``ggins run --record-interval``) is the size control; it changes no statistic, as
     peaks and finals are taken over every step.
 results.json
@@ -49,11 +49,10 @@ from typing import Iterable
 import numpy as np
 
 from ggins import OUTPUT_NAMES, timegrid
-from ggins.channels import CHANNELS, FRAMES, INDEX, NAMES, Channel, error_channels, \
-    state_columns
+from ggins.channels import CHANNELS, FRAMES, NAMES, Channel, error_channels, state_columns
 from ggins.navigator import ORDER
 
-#: Bytes per row of results.csv, for estimates (measured: see the module docstring).
+#: Bytes per row of results.csv, for estimates (measured: 6001 rows of the flight, 6.94 MB).
 ROW_BYTES = 1150
 
 #: Reports of the start-up: the navigator's first ORDER reports (t = 0 … (ORDER−1)·h).
@@ -340,4 +339,4 @@ def _load_rows(path: Path, ncol: int) -> np.ndarray:
 
 
 __all__ = ["ResultsWriter", "Summary", "ChannelStat", "Results", "read_results",
-           "write_sidecar", "sidecar_path", "COLUMNS", "HEADERS", "STARTUP_REPORTS", "INDEX"]
+           "write_sidecar", "sidecar_path", "COLUMNS", "HEADERS", "STARTUP_REPORTS", "ROW_BYTES"]
