@@ -11,6 +11,8 @@ Frames
     B   body frame, origin O at the gradiometer centre. Body axes are vehicle-fixed;
         in the paper's equatorial case x is along track, z up, y = z × x.
     "body-parallel": geocentric frame with axes parallel to B (the paper's eqs. 3-16).
+    N   local level (north, east, down) at a point: geodetic, ``ggins.earth.C_en``;
+        the errors ``ggins run`` reports are resolved on it at the true position.
 Naming
     A vector carries its frame as a suffix: ``r_e`` (position of O, E axes),
     ``v_e`` (velocity of O relative to the Earth, E axes), ``g_e`` (gravity
