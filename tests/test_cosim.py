@@ -253,28 +253,35 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(tmp_path, capsys):
 
 
 def _peak_traced(sc, path):
-    gc.collect()
+    """Peak traced memory [B] of an in-process run. The young generations are collected
+    first, and the collector is off during the run, so cyclic garbage would count; a
+    full collection is not made, because it also empties CPython's free lists, which
+    would then refill during the run and count as growth."""
+    gc.collect(1)
+    gc.disable()
     tracemalloc.start()
     try:
         cosim.run(sc, path, mode="in-process", progress=False, chunk=64, truth_chunk=100)
         return tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
+        gc.enable()
 
 
 def test_memory_is_flat_in_duration(tmp_path):
-    """Peak traced memory of a 2x longer run grows by far less than what keeping the
+    """Peak traced memory of an 8x longer run grows by far less than what keeping the
     extra steps would cost (19 + 19 floats a step). Small look-ahead chunks, so that
-    both runs replace them many times; a warm-up run first (first-call caches). The
-    short run is 2400 steps: CPython's free list of 16-tuples (the navigator's state
-    rows; gc.collect() empties it) keeps up to 2000 of them, ~330 kB, and is full by
-    then, so what is compared is the growth past it."""
+    both runs replace them many times. An untraced warm-up run first, as long as the
+    long one: first-call caches, and CPython's free list of 16-tuples (the navigator's
+    state rows), which keeps up to 2000 of them (~330 kB) and fills over ~2000 steps."""
     sc = load("stationary").with_run(step=0.2, record_interval=0.2)
-    _peak_traced(sc.with_run(duration=10.0), tmp_path / "w")
-    short = _peak_traced(sc.with_run(duration=480.0), tmp_path / "a")    # 2400 steps
-    long_ = _peak_traced(sc.with_run(duration=960.0), tmp_path / "b")    # 4800 steps
-    kept = 2400 * 2 * len(OUTPUT_NAMES) * 8                               # 730 kB
-    assert long_ - short < kept / 5, (short, long_)     # measured: 44 kB
+    gc.collect()
+    cosim.run(sc.with_run(duration=480.0), tmp_path / "w", mode="in-process", progress=False,
+              chunk=64, truth_chunk=100)
+    short = _peak_traced(sc.with_run(duration=60.0), tmp_path / "a")     # 300 steps
+    long_ = _peak_traced(sc.with_run(duration=480.0), tmp_path / "b")    # 2400 steps
+    kept = 2100 * 2 * len(OUTPUT_NAMES) * 8                               # 638 kB
+    assert long_ - short < kept / 5, (short, long_)     # measured: −0.1 to +2.7 kB
 
 
 # --------------------------------------------------------------------------- through the FMUs
