@@ -27,15 +27,15 @@ drives the navigator.
 import copy
 import math
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 try:  # an exception escaping this module's import would make the instantiation fatal
     import ggins
-    from ggins import fmuslave
+    from ggins import fmuslave, variables
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
-    ggins = fmuslave = None
+    ggins = fmuslave = variables = None
     _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
 
     class GGSlave(Fmi2Slave):
@@ -60,9 +60,6 @@ except Exception as _exc:  # noqa: BLE001
         set_real = set_integer = set_boolean = set_string = lambda self, vrs, values: None
         _fmu_state_from_bytes = staticmethod(lambda blob: {})
 
-_P, _I = Fmi2Causality.parameter, Fmi2Causality.input
-_FIXED, _CONT = Fmi2Variability.fixed, Fmi2Variability.continuous
-
 
 def _navigator(p):
     """ggins.navigator.Navigator from the parameters {name: value}."""
@@ -76,9 +73,7 @@ class GGNavigator(GGSlave):
     """Gyro-free strapdown navigator on a canonical gravity gradiometer (18 accelerometers)."""
 
     MODEL, BUILD_INFO, NOUN = "GGNavigator", "ggnavigator_build.json", "navigator"
-    description = ("Gyro-free strapdown INS on a canonical gravity gradiometer "
-                   "(Tsai 1998, eqs. 6-14): 18 accelerometer readings in, "
-                   "position, velocity, gravity, rate, attitude out")
+    description = variables.NAVIGATOR.description if variables else MODEL
 
     def __init__(self, **kwargs):
         self._nav = None         # ggins.navigator.Navigator, built in initialisation mode
@@ -86,30 +81,7 @@ class GGNavigator(GGSlave):
         super().__init__(**kwargs)
 
     def _specs(self, info):
-        defaults = info["defaults"]
-        S = fmuslave.RealSpec
-        specs = [
-            S("L", _P, _FIXED, defaults.get("L", 0.1), "m",
-              "gradiometer baseline: distance between the two triads of a pair [m], > 0"),
-            S("omega_e", _P, _FIXED, defaults.get("omega_e", 7.292115e-5), "rad/s",
-              "Earth rotation rate about ECEF z [rad/s]"),
-        ]
-        groups = (("r0", "m", "initial position of O, ECEF {a} [m]"),
-                  ("v0", "m/s", "initial velocity of O relative to the Earth, ECEF {a} [m/s]"),
-                  ("g0", "m/s2", "initial gravity (incl. centrifugal) at O, ECEF {a} [m/s2]"),
-                  ("w0", "rad/s", "initial absolute angular rate, body {a} [rad/s]"))
-        for p, unit, text in groups:
-            for a in "xyz":
-                specs.append(S(f"{p}_{a}", _P, _FIXED, defaults[f"{p}_{a}"], unit,
-                               text.format(a=a)))
-        for a in "wxyz":
-            specs.append(S(f"q0_{a}", _P, _FIXED, defaults[f"q0_{a}"], "1",
-                           f"initial attitude quaternion body->ECEF, component {a} "
-                           "(scalar first; must be unit to 1e-6)"))
-        for name in ggins.INPUT_NAMES:
-            specs.append(S(name, _I, _CONT, 0.0, "m/s2", fmuslave.reading_description(name)
-                           + "; the value at the start of the step"))
-        return specs + fmuslave.state_specs("navigated")
+        return fmuslave.table_specs(variables.NAVIGATOR, info["defaults"])
 
     def _attach(self, info):
         self._in0 = self._rt.index[ggins.INPUT_NAMES[0]]

@@ -33,17 +33,17 @@ import dataclasses
 import math
 import os
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, String
+from pythonfmu import Fmi2Slave, Integer, String
 from pythonfmu.enums import Fmi2Status
 
 DEFAULT_SCENARIO = "flight"
 
 try:  # an exception escaping this module's import would make the instantiation fatal
     import ggins
-    from ggins import fmuslave
+    from ggins import fmuslave, variables
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
-    ggins = fmuslave = None
+    ggins = fmuslave = variables = None
     _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
 
     class GGSlave(Fmi2Slave):
@@ -68,16 +68,12 @@ except Exception as _exc:  # noqa: BLE001
         set_real = set_integer = set_boolean = set_string = lambda self, vrs, values: None
         _fmu_state_from_bytes = staticmethod(lambda blob: {})
 
-_P, _O = Fmi2Causality.parameter, Fmi2Causality.output
-_FIXED, _CONT = Fmi2Variability.fixed, Fmi2Variability.continuous
-
 
 class GGTruth(GGSlave):
     """Truth trajectory, gravity field and 18-accelerometer gradiometer."""
 
     MODEL, BUILD_INFO, NOUN = "GGTruth", "ggtruth_build.json", "truth"
-    description = ("Truth for the gyro-free gradiometer INS: trajectory, gravity field "
-                   "and the 18 accelerometer readings (Tsai 1998, eq. 6) of a scenario")
+    description = variables.TRUTH.description if variables else MODEL
 
     def __init__(self, **kwargs):
         self._stream = None
@@ -88,32 +84,16 @@ class GGTruth(GGSlave):
         super().__init__(**kwargs)
 
     def _specs(self, info):
-        S = fmuslave.RealSpec
-        specs = [
-            S("dt", _P, _FIXED, -1.0, "s", "instrument sample interval [s]; must equal the "
-              "communication step; negative: the scenario's step"),
-            S("L", _P, _FIXED, -1.0, "m", "gradiometer baseline [m]; negative: the scenario's"),
-            S("noise_psd", _P, _FIXED, -1.0, "m/s2/Hz0.5", "white noise of every "
-              "accelerometer, root two-sided PSD [m/s2/sqrt(Hz)]; negative: the scenario's; "
-              "0: off"),
-            S("resolution", _P, _FIXED, -1.0, "m/s2", "quantisation step of the readings "
-              "[m/s2]; negative: the scenario's; 0: off"),
-        ]
-        for name in ggins.INPUT_NAMES:
-            specs.append(S("bias" + name[1:], _P, _FIXED, 0.0, "m/s2",
-                           f"bias added to the scenario's bias of channel {name} [m/s2]"))
-        for name in ggins.INPUT_NAMES:
-            specs.append(S(name, _O, _CONT, 0.0, "m/s2", fmuslave.reading_description(name)))
-        return specs + fmuslave.state_specs("true")
+        return fmuslave.table_specs(variables.TRUTH)
 
     def _attach(self, info):
         self._ro = self._rt.index[ggins.INPUT_NAMES[0]]
         self._nro = len(ggins.INPUT_NAMES)
         self._so = self._rt.index[ggins.OUTPUT_NAMES[0]]
         self._nso = len(ggins.OUTPUT_NAMES)
-        self._add_parameter(Integer, "seed", int, "noise seed; negative: the scenario's")
-        self._add_parameter(String, "scenario", str, "shipped scenario name (e.g. flight, "
-                            "tumbling) or path to a scenario TOML file")
+        for var_type, name, convert in ((Integer, "seed", int), (String, "scenario", str)):
+            self._add_parameter(var_type, name, convert,
+                                variables.TRUTH.group(name).description)
 
     def _key(self):
         return (super()._key(), self.seed, self.scenario, self._t0)

@@ -47,10 +47,7 @@ from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__
 from ggins.results import EXPECT_CHANNEL, ResultsWriter, Summary
 from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
-
-#: The navigator's initial-state parameter names, in OUTPUT_NAMES order (r, v, g, w, q).
-NAV_INIT_NAMES = tuple(f"{p}0_{ax}" for p in "rvgw" for ax in "xyz") \
-    + ("q0_w", "q0_x", "q0_y", "q0_z")
+from ggins.variables import NAV_INIT_NAMES  # initial-state parameters, OUTPUT_NAMES order
 
 
 class CosimError(RuntimeError):

@@ -41,20 +41,6 @@ DEFAULT_OUT = Path("build") / "fmu"
 #: Default experiment written into both model descriptions.
 DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 60.0, "step_size": 0.01}
 
-#: Units used by the slaves: name -> SI base-unit exponents (FMI 2.0 BaseUnit).
-UNITS = {
-    "m": {"m": 1},
-    "s": {"s": 1},
-    "rad": {"rad": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "rad/s": {"rad": 1, "s": -1},
-    "1": {},
-    # root PSD of acceleration noise, m/s²/√Hz = m·s^-1.5: not integer exponents,
-    # so no BaseUnit is given.
-    "m/s2/Hz0.5": None,
-}
-
 _SKIP_DIRS = {"__pycache__", "scenarios", "fmu_src"}
 
 

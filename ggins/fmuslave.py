@@ -31,7 +31,8 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from .fmubuild import DEFAULT_EXPERIMENT, UNITS, imported_build_id
+from .fmubuild import DEFAULT_EXPERIMENT, imported_build_id
+from .variables import unit_definitions
 
 
 def finish_model_description(root: Element, units: dict[str, str],
@@ -59,11 +60,7 @@ def finish_model_description(root: Element, units: dict[str, str],
             used.append(unit)
         if name in starts and real.get("start") is not None:
             real.set("start", repr(float(starts[name])))
-    ud = Element("UnitDefinitions")
-    for u in used:
-        ue = SubElement(ud, "Unit", name=u)
-        if UNITS[u]:
-            SubElement(ue, "BaseUnit", {k: str(v) for k, v in UNITS[u].items()})
+    ud = unit_definitions(used)
     children = list(root)
     pos = next(i for i, c in enumerate(children) if c.tag == "CoSimulation") + 1
     root.insert(pos, ud)
@@ -132,36 +129,13 @@ def all_finite(values) -> bool:
     return all(math.isfinite(x) for x in values)
 
 
-#: Unit and description of every state output (shared by both FMUs), OUTPUT_NAMES order.
-STATE_OUTPUTS = {
-    **{f"r_{a}": ("m", f"position of the gradiometer centre O, ECEF {a} [m]") for a in "xyz"},
-    **{f"v_{a}": ("m/s", f"velocity of O relative to the Earth, ECEF {a} [m/s]") for a in "xyz"},
-    **{f"g_{a}": ("m/s2", f"gravity (gravitation + centrifugal) at O, ECEF {a} [m/s2]")
-       for a in "xyz"},
-    **{f"w_{a}": ("rad/s", f"absolute angular rate of the body, body {a} [rad/s]")
-       for a in "xyz"},
-    **{f"q_{a}": ("1", f"attitude quaternion body->ECEF, component {a} (scalar first, unit)")
-       for a in "wxyz"},
-    "lat": ("rad", "geodetic latitude of O, WGS-84 [rad]"),
-    "lon": ("rad", "longitude of O, WGS-84 [rad]"),
-    "h": ("m", "height of O above the WGS-84 ellipsoid [m]"),
-}
-
-_TRIAD_AT = {1: "-L/2 x", 2: "+L/2 x", 3: "-L/2 y", 4: "+L/2 y", 5: "-L/2 z", 6: "+L/2 z"}
-
-
-def state_specs(word: str) -> list:
-    """RealSpecs of the state outputs (OUTPUT_NAMES), described as "<word> <quantity>"."""
-    from . import OUTPUT_NAMES
-    return [RealSpec(n, Fmi2Causality.output, Fmi2Variability.continuous, 0.0,
-                     STATE_OUTPUTS[n][0], f"{word} {STATE_OUTPUTS[n][1]}") for n in OUTPUT_NAMES]
-
-
-def reading_description(name: str) -> str:
-    """Description of accelerometer channel ``a<i>_<axis>``."""
-    i, ax = int(name[1]), name[3]
-    return (f"specific force measured by triad {i} (at {_TRIAD_AT[i]} on body axes), "
-            f"body {ax} component [m/s2]")
+def table_specs(model, defaults=None) -> list:
+    """RealSpecs of the Real variables of ``model`` (a ggins.variables table), in
+    value-reference order; outputs start at 0.0 (they have no start in the FMU)."""
+    return [RealSpec(s.name, getattr(Fmi2Causality, s.causality),
+                     getattr(Fmi2Variability, s.variability),
+                     0.0 if s.start is None else s.start, s.unit, s.description)
+            for s in model.scalars(defaults) if s.type == "Real"]
 
 
 def check_build(resources, info_name: str):
