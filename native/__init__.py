@@ -1,0 +1,1 @@
+"""The C sources of the native GGNavigator FMUs (package data; see native/README.md)."""

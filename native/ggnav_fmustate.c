@@ -1,0 +1,412 @@
+/* FMU states of the GGNavigator FMU: snapshots of an instance, their
+ * serialization and its strict reader.
+ *
+ * The bytes follow the layout of docs/fmu_state.md (format version 1): magic
+ * "GGINSFMU", version, byte-order mark, model, build, then the fields of the
+ * native navigator in a fixed order, each with its name, type and count. They are
+ * untrusted input: the reader checks every byte against the schema below and the
+ * consistency rules before it builds a snapshot, and it never touches the
+ * instance, so a refused blob leaves everything as it was.
+ */
+#include "ggnav_fmu.h"
+#include "ggnav_build.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+
+#define SNAPSHOT_TAG 0x47474e53u       /* marks a live snapshot of this library */
+#define FORMAT_VERSION 1u
+#define BYTE_ORDER_MARK 0x01020304u
+#define NS GGNAV_STATE_SIZE
+#define ND GGNAV_DECODED_SIZE
+#define ORDER GGNAV_ORDER
+
+struct gg_snapshot {
+    unsigned tag;
+    int mode;
+    double t0;
+    double par[GGNAV_NPARAMETERS];
+    double in[GGNAV_NINPUTS];
+    ggnav_state nav;                   /* zeros before initialization */
+};
+
+/* The fields, in order (docs/fmu_state.md, "Native GGNavigator"). */
+enum { F_MODE, F_T0, F_PARAMETERS, F_INPUTS, F_K, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT,
+       NFIELDS };
+static const struct { const char *name; char type; } FIELDS[NFIELDS] = {
+    {"mode", 's'}, {"t0", 'f'}, {"parameters", 'f'}, {"inputs", 'f'}, {"k", 'i'}, {"h", 'f'},
+    {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'}, {"start", 'f'}, {"report", 'f'}};
+static const int SERIALIZABLE = GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING | GG_TERMINATED;
+
+static int valid_snapshot(gg_instance *g, const char *fn, const gg_snapshot *s)
+{
+    if (s && s->tag == SNAPSHOT_TAG)
+        return 1;
+    gg_log(g, GG_ERROR, "%s: not an FMU state of this FMU (NULL or freed)", fn);
+    return 0;
+}
+
+/* ------------------------------------------------------------ get, set, free */
+
+gg_status gg_get_state(gg_instance *g, const char *fn, gg_snapshot **state)
+{
+    gg_snapshot *s;
+    if (!gg_allowed(g, fn, SERIALIZABLE))
+        return GG_ERROR;
+    if (!state)
+        return gg_unsupported(g, fn, "the FMU state pointer is NULL");
+    s = *state;
+    if (s && !valid_snapshot(g, fn, s))       /* a state to overwrite must be ours */
+        return GG_ERROR;
+    if (!s) {
+        s = g->host.alloc(1, sizeof *s);
+        if (!s)
+            return gg_unsupported(g, fn, "out of memory");
+    }
+    s->tag = SNAPSHOT_TAG;
+    s->mode = g->mode;
+    s->t0 = g->t0;
+    memcpy(s->par, g->par, sizeof s->par);
+    memcpy(s->in, g->in, sizeof s->in);
+    s->nav = g->nav;
+    *state = s;
+    return GG_OK;
+}
+
+gg_status gg_set_state(gg_instance *g, const char *fn, const gg_snapshot *s)
+{
+    if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, s))
+        return GG_ERROR;
+    g->mode = s->mode;
+    g->t0 = s->t0;
+    memcpy(g->par, s->par, sizeof g->par);
+    memcpy(g->in, s->in, sizeof g->in);
+    g->nav = s->nav;
+    g->out_stale = 1;
+    if (g->mode & (GG_STEPPING | GG_TERMINATED)) {
+        ggnav_outputs(&g->nav, g->out);       /* finite: checked when the state was made */
+        g->out_stale = 0;
+    }
+    return GG_OK;
+}
+
+gg_status gg_free_state(gg_instance *g, const char *fn, gg_snapshot **state)
+{
+    if (!gg_allowed(g, fn, GG_ANY_STATE))
+        return GG_ERROR;
+    if (!state || !*state)
+        return GG_OK;                         /* nothing to free */
+    if (!valid_snapshot(g, fn, *state))
+        return GG_ERROR;
+    (*state)->tag = 0;
+    g->host.release(*state);
+    *state = NULL;
+    return GG_OK;
+}
+
+/* ------------------------------------------------------------------ writer */
+
+typedef struct {
+    unsigned char *p;                         /* NULL: only count */
+    size_t pos;
+} writer;
+
+static void put(writer *w, const void *data, size_t n)
+{
+    if (w->p)
+        memcpy(w->p + w->pos, data, n);
+    w->pos += n;
+}
+
+static void put_u32(writer *w, uint32_t v) { put(w, &v, sizeof v); }
+
+static void put_text16(writer *w, const char *text)
+{
+    uint16_t n = (uint16_t)strlen(text);
+    put(w, &n, sizeof n);
+    put(w, text, n);
+}
+
+static void put_field(writer *w, int field, uint32_t count, const void *data)
+{
+    unsigned char name_len = (unsigned char)strlen(FIELDS[field].name);
+    char type = FIELDS[field].type;
+    put(w, &name_len, 1);
+    put(w, FIELDS[field].name, name_len);
+    put(w, &type, 1);
+    put_u32(w, count);
+    put(w, data, type == 's' ? count : 8u * count);
+}
+
+static void write_state(writer *w, const gg_snapshot *s)
+{
+    const ggnav_state *nav = &s->nav;
+    const long long k = nav->k;
+    const char *mode = gg_mode_name(s->mode);
+    const int multistep = k >= ORDER;
+    put(w, "GGINSFMU", 8);
+    put_u32(w, FORMAT_VERSION);
+    put_u32(w, BYTE_ORDER_MARK);
+    put_text16(w, GGNAV_MODEL_IDENTIFIER);
+    put_text16(w, GGNAV_BUILD_ID);
+    put_u32(w, NFIELDS);
+    put_field(w, F_MODE, (uint32_t)strlen(mode), mode);
+    put_field(w, F_T0, 1, &s->t0);
+    put_field(w, F_PARAMETERS, GGNAV_NPARAMETERS, s->par);
+    put_field(w, F_INPUTS, GGNAV_NINPUTS, s->in);
+    put_field(w, F_K, 1, &k);
+    put_field(w, F_H, k >= 1, &nav->h);
+    put_field(w, F_X, multistep ? NS : 0, nav->x);
+    put_field(w, F_LO, multistep ? NS : 0, nav->lo);
+    put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
+    put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
+    put_field(w, F_REPORT, NS, nav->report);
+}
+
+gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *state,
+                             size_t *size)
+{
+    writer w = {NULL, 0};
+    if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
+        return GG_ERROR;
+    if (!size)
+        return gg_unsupported(g, fn, "the size pointer is NULL");
+    write_state(&w, state);
+    *size = w.pos;
+    return GG_OK;
+}
+
+gg_status gg_serialize(gg_instance *g, const char *fn, const gg_snapshot *state,
+                       unsigned char *bytes, size_t size)
+{
+    writer w = {NULL, 0};
+    if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
+        return GG_ERROR;
+    write_state(&w, state);
+    if (!bytes || size != w.pos) {
+        gg_log(g, GG_ERROR, "%s: the buffer holds %lu bytes, the state needs %lu (ask "
+               "SerializedFMUstateSize)", fn, bytes ? (unsigned long)size : 0ul,
+               (unsigned long)w.pos);
+        return GG_ERROR;
+    }
+    w.p = bytes;
+    w.pos = 0;
+    write_state(&w, state);
+    return GG_OK;
+}
+
+/* ------------------------------------------------------------------ reader */
+
+typedef struct {
+    const unsigned char *p;
+    size_t size, pos;
+    char why[512];                            /* the first problem found */
+} reader;
+
+static int fail(reader *r, const char *format, const char *arg)
+{
+    if (!r->why[0])
+        snprintf(r->why, sizeof r->why, format, arg);
+    return 0;
+}
+
+static int take(reader *r, void *dst, size_t n, const char *what)
+{
+    if (n > r->size - r->pos)
+        return fail(r, "truncated in %s", what);
+    memcpy(dst, r->p + r->pos, n);
+    r->pos += n;
+    return 1;
+}
+
+static int expect_text16(reader *r, const char *want, const char *what, int is_model)
+{
+    uint16_t n;
+    char got[80];
+    if (!take(r, &n, sizeof n, what))
+        return 0;
+    if (n > r->size - r->pos)
+        return fail(r, "truncated in %s", what);
+    if (n != strlen(want) || memcmp(r->p + r->pos, want, n) != 0) {
+        size_t shown = n < sizeof got - 1 ? n : sizeof got - 1;
+        size_t i;
+        for (i = 0; i < shown; i++) {
+            unsigned char c = r->p[r->pos + i];
+            got[i] = c >= 32 && c < 127 ? (char)c : '?';
+        }
+        got[shown] = '\0';
+        if (is_model)
+            return fail(r, "it is a state of model \"%s\", not " GGNAV_MODEL_IDENTIFIER, got);
+        return fail(r, "it is a state of build \"%s\" of " GGNAV_MODEL_IDENTIFIER
+                    "; this FMU is build " GGNAV_BUILD_ID, got);
+    }
+    r->pos += n;
+    return 1;
+}
+
+/* One field: its name and type must be the schema's; returns its data and count. */
+static int read_field(reader *r, int field, uint32_t *count, const unsigned char **data)
+{
+    const char *name = FIELDS[field].name;
+    unsigned char name_len;
+    char type;
+    size_t bytes;
+    if (!take(r, &name_len, 1, name))
+        return 0;
+    if (name_len != strlen(name) || name_len > r->size - r->pos
+        || memcmp(r->p + r->pos, name, name_len) != 0)
+        return fail(r, "expected the field \"%s\" here", name);
+    r->pos += name_len;
+    if (!take(r, &type, 1, name) || !take(r, count, sizeof *count, name))
+        return 0;
+    if (type != FIELDS[field].type)
+        return fail(r, "the field \"%s\" has the wrong type", name);
+    if (type != 's' && *count > (r->size - r->pos) / 8u)
+        return fail(r, "the field \"%s\" declares more data than the state holds", name);
+    bytes = type == 's' ? *count : 8u * (size_t)*count;
+    if (bytes > r->size - r->pos)
+        return fail(r, "the field \"%s\" declares more data than the state holds", name);
+    *data = r->p + r->pos;
+    r->pos += bytes;
+    return 1;
+}
+
+/* Copy n doubles of a field that must hold exactly n, all finite if asked. */
+static int get_doubles(reader *r, int field, uint32_t count, const unsigned char *data,
+                       double *dst, uint32_t n, int finite)
+{
+    uint32_t i;
+    if (count != n)
+        return fail(r, "the field \"%s\" has the wrong number of values", FIELDS[field].name);
+    if (n)
+        memcpy(dst, data, 8u * (size_t)n);
+    for (i = 0; finite && i < n; i++)
+        if (!isfinite(dst[i]))
+            return fail(r, "the field \"%s\" holds a non-finite number", FIELDS[field].name);
+    return 1;
+}
+
+static int read_state(reader *r, gg_snapshot *s)
+{
+    static const int MODES[] = {GG_INSTANTIATED, GG_INITIALISING, GG_STEPPING, GG_TERMINATED};
+    uint32_t u, count[NFIELDS], i;
+    const unsigned char *data[NFIELDS];
+    ggnav_state *nav = &s->nav;
+    char magic[8], why[256], num[16];
+    long long k;
+    int f, m, running, multistep;
+    if (!take(r, magic, 8, "the magic") || memcmp(magic, "GGINSFMU", 8) != 0)
+        return fail(r, "%s", "not a ggins FMU state (no GGINSFMU magic)");
+    if (!take(r, &u, 4, "the version"))
+        return 0;
+    if (u != FORMAT_VERSION) {
+        snprintf(num, sizeof num, "%lu", (unsigned long)u);
+        return fail(r, "format version %s; this FMU reads version 1", num);
+    }
+    if (!take(r, &u, 4, "the byte-order mark"))
+        return 0;
+    if (u != BYTE_ORDER_MARK)
+        return fail(r, "%s", u == 0x04030201u ? "written on a machine of the other byte order"
+                                              : "corrupt byte-order mark");
+    if (!expect_text16(r, GGNAV_MODEL_IDENTIFIER, "the model", 1)
+        || !expect_text16(r, GGNAV_BUILD_ID, "the build", 0))
+        return 0;
+    if (!take(r, &u, 4, "the field count"))
+        return 0;
+    if (u != NFIELDS)
+        return fail(r, "%s", "the wrong number of fields");
+    for (f = 0; f < NFIELDS; f++)
+        if (!read_field(r, f, &count[f], &data[f]))
+            return 0;
+    if (r->pos != r->size)
+        return fail(r, "%s", "bytes follow the last field");
+
+    s->mode = 0;
+    for (m = 0; m < 4; m++) {
+        const char *name = gg_mode_name(MODES[m]);
+        if (count[F_MODE] == strlen(name) && memcmp(data[F_MODE], name, count[F_MODE]) == 0)
+            s->mode = MODES[m];
+    }
+    if (!s->mode)
+        return fail(r, "%s", "unknown mode");
+    running = (s->mode & (GG_STEPPING | GG_TERMINATED)) != 0;
+    if (!get_doubles(r, F_T0, count[F_T0], data[F_T0], &s->t0, 1, 1)
+        || !get_doubles(r, F_PARAMETERS, count[F_PARAMETERS], data[F_PARAMETERS], s->par,
+                        GGNAV_NPARAMETERS, running)
+        || !get_doubles(r, F_INPUTS, count[F_INPUTS], data[F_INPUTS], s->in, GGNAV_NINPUTS, 0))
+        return 0;
+    if (count[F_K] != 1)
+        return fail(r, "%s", "the field \"k\" must hold one value");
+    memcpy(&k, data[F_K], 8);
+    if (k < 0 || (!running && k != 0) || k > (1LL << 53))
+        return fail(r, "%s", "the sample count k is out of range for the mode");
+    multistep = k >= ORDER;
+    memset(nav, 0, sizeof *nav);
+    if (running) {
+        if (ggnav_init(nav, s->par[GGNAV_VR_L - GGNAV_FIRST_PARAMETER],
+                       s->par[GGNAV_VR_omega_e - GGNAV_FIRST_PARAMETER],
+                       &s->par[GGNAV_VR_r0_x - GGNAV_FIRST_PARAMETER],
+                       &s->par[GGNAV_VR_v0_x - GGNAV_FIRST_PARAMETER],
+                       &s->par[GGNAV_VR_g0_x - GGNAV_FIRST_PARAMETER],
+                       &s->par[GGNAV_VR_w0_x - GGNAV_FIRST_PARAMETER],
+                       &s->par[GGNAV_VR_q0_w - GGNAV_FIRST_PARAMETER], why, sizeof why) != 0)
+            return fail(r, "its parameters are invalid: %s", why);
+    }
+    nav->k = k;
+    if (!get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
+        || !get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
+        || !get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
+        || !get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
+                        multistep ? ORDER * NS : 0, 1)
+        || !get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
+                        multistep ? 0 : (uint32_t)(k * ND), 1)
+        || !get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1))
+        return 0;
+    if (k >= 1 && !(nav->h > 0.0))
+        return fail(r, "%s", "the step h must be positive");
+    if (running) {
+        double out[GGNAV_NOUTPUTS];
+        if (!isfinite(s->t0 + ggnav_time(nav)))
+            return fail(r, "%s", "its time is not finite");
+        ggnav_outputs(nav, out);
+        for (i = 0; i < GGNAV_NOUTPUTS; i++)
+            if (!isfinite(out[i]))
+                return fail(r, "its outputs are not finite (%s)",
+                            ggnav_scalar_name[GGNAV_FIRST_OUTPUT + i]);
+    } else {
+        memset(nav, 0, sizeof *nav);          /* unused before initialization */
+    }
+    return 1;
+}
+
+gg_status gg_deserialize(gg_instance *g, const char *fn, const unsigned char *bytes, size_t size,
+                         gg_snapshot **state)
+{
+    reader r;
+    gg_snapshot s;
+    if (!gg_allowed(g, fn, GG_ANY_STATE))
+        return GG_ERROR;
+    if (!state || (size > 0 && !bytes))
+        return gg_unsupported(g, fn, "a NULL pointer for the state or its bytes");
+    if (*state && !valid_snapshot(g, fn, *state))
+        return GG_ERROR;
+    memset(&r, 0, sizeof r);
+    r.p = bytes;
+    r.size = size;
+    memset(&s, 0, sizeof s);
+    if (!read_state(&r, &s)) {
+        gg_log(g, GG_ERROR, "%s: the serialized FMU state is refused (%lu bytes): %s; nothing "
+               "was changed", fn, (unsigned long)size, r.why);
+        return GG_ERROR;
+    }
+    s.tag = SNAPSHOT_TAG;
+    if (!*state) {
+        *state = g->host.alloc(1, sizeof s);
+        if (!*state)
+            return gg_unsupported(g, fn, "out of memory");
+    }
+    **state = s;
+    return GG_OK;
+}
