@@ -41,7 +41,7 @@ DEFAULT_OUT = Path("build") / "fmu"
 #: Default experiment written into both model descriptions.
 DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 60.0, "step_size": 0.01}
 
-_SKIP_DIRS = {"__pycache__", "scenarios", "fmu_src"}
+_SKIP_DIRS = {"__pycache__", "scenarios", "fmu_src", "native"}
 
 
 # --------------------------------------------------------------------------- #
@@ -158,7 +158,7 @@ def _stage_ggins(dest: Path) -> None:
         shutil.copy2(p, sdir / p.name)
 
 
-def _build_one(model: str, out_dir: Path, info: dict) -> Path:
+def _build_one(model: str, out_dir: Path, info: dict, documentation=None) -> Path:
     from pythonfmu.builder import FmuBuilder
 
     script = slave_script(model)
@@ -174,6 +174,7 @@ def _build_one(model: str, out_dir: Path, info: dict) -> Path:
         try:
             fmu = FmuBuilder.build_FMU(
                 stage / script.name, dest=out_dir, project_files=[stage / "ggins", info_file],
+                documentation_folder=documentation,
                 canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                 canHandleVariableCommunicationStepSize=False)
         finally:
@@ -184,17 +185,69 @@ def _build_one(model: str, out_dir: Path, info: dict) -> Path:
     return Path(fmu)
 
 
-def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None) -> dict[str, Path]:
-    """Build the FMUs into out_dir; return {modelIdentifier: path of the .fmu}."""
+def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None) -> dict[str, Path]:
+    """Build the FMUs into out_dir; return {name: path of the .fmu}.
+
+    ``models``: names among SLAVES (the Python FMUs) and "native" (both native
+    GGNavigator FMUs, NATIVE_FMUS); default all. Every navigator FMU gets its reference
+    files beside it, every FMU its documentation/. The native FMUs need a C compiler:
+    without one, or if it fails, ``note`` (default: a warning) gets one line saying
+    why and the Python FMUs are built all the same.
+    """
+    import warnings
+
     import ggins
+
+    from . import fmudocs, nativebuild
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    models = list(models or (*SLAVES, "native"))
+    defaults = navigator_defaults()
     base = {"ggins_version": ggins.__version__}
-    infos = {"GGNavigator": {**base, "defaults": navigator_defaults(),
+    infos = {"GGNavigator": {**base, "defaults": defaults,
                              "defaults_from": f"{DEFAULT_SCENARIO} truth state at t = 0"},
              "GGTruth": dict(base)}
-    return {m: _build_one(m, out_dir, infos[m]) for m in (models or SLAVES)}
+    run = fmudocs.reference_run(defaults)
+    built = {}
+    with tempfile.TemporaryDirectory(prefix="ggins_docs_") as tmp:
+        png = fmudocs.plot_reference_errors(run, Path(tmp) / "errors.png")
+
+        def docs(name, kind, fmi=2):
+            return fmudocs.write_documentation(Path(tmp) / f"{name}_{kind}_{fmi}", name, kind,
+                                               defaults, fmi, run, png)
+
+        for m in (m for m in SLAVES if m in models):
+            built[m] = _build_one(m, out_dir, infos[m], docs(m, "python"))
+        if "GGNavigator" in models:
+            fmudocs.write_reference_files(run, out_dir, 2)
+        if "native" in models:
+            try:
+                for fmi in nativebuild.NATIVE_FMUS:
+                    path = nativebuild.build_native_fmu(fmi, out_dir, defaults,
+                                                        docs("GGNavigator", "native", fmi))
+                    fmudocs.write_reference_files(run, path.parent, fmi)
+                    built[nativebuild.NATIVE_FMUS[fmi].parent.as_posix()] = path
+            except nativebuild.NativeBuildError as exc:
+                message = f"native GGNavigator FMUs not built: {exc}"
+                (note or (lambda m: warnings.warn(m, stacklevel=3)))(message)
+    return built
+
+
+#: The navigators a run can use: the native FMI 2.0 FMU or the pythonfmu one.
+NAVIGATORS = ("native", "python")
+
+
+def navigator_fmu(fmu_dir: str | Path, navigator: str | None = None) -> Path:
+    """The navigator FMU in fmu_dir: ``navigator`` "native" (native/fmi2/GGNavigator.fmu),
+    "python" (GGNavigator.fmu) or None: the native one when it is built, else Python."""
+    from .nativebuild import NATIVE_FMUS
+    native = Path(fmu_dir) / NATIVE_FMUS[2]
+    if navigator is None:
+        navigator = "native" if native.is_file() else "python"
+    if navigator not in NAVIGATORS:
+        raise ValueError(f"navigator must be one of {', '.join(NAVIGATORS)}, got {navigator!r}")
+    return native if navigator == "native" else Path(fmu_dir) / "GGNavigator.fmu"
 
 
 def fmu_build_id(fmu: str | Path) -> str | None:
@@ -240,14 +293,19 @@ def ensure_fmus(out_dir: str | Path = DEFAULT_OUT, note=None) -> dict[str, Path]
     FMUs, so they are rewritten after a rebuild rather than left stale. ``note``,
     if given, is called with a one-line message before building.
     """
+    from . import cbuild, nativebuild
+
     out_dir = Path(out_dir)
     stale = stale_fmus(out_dir)
+    if cbuild.find_cc() is not None and nativebuild.stale_native(out_dir, navigator_defaults()):
+        stale.append("native")
     if stale:
         if note is not None:
-            note(f"building {', '.join(f'{m}.fmu' for m in stale)} into {out_dir} "
+            names = [f"{m}.fmu" if m in SLAVES else "the native GGNavigator FMUs" for m in stale]
+            note(f"building {', '.join(names)} into {out_dir} "
                  "(missing or built from other sources)")
         had_systems = any((out_dir / f).exists() for f in SYSTEM_FILES)
-        build_fmus(out_dir, stale)
+        build_fmus(out_dir, stale, note=note)
         if had_systems:
             from .systems import write_systems
             write_systems(out_dir)
