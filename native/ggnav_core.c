@@ -35,10 +35,11 @@ static const double WGS84_A = 6378137.0;
 
 /* ---------------------------------------------------------------- helpers */
 
-/* The shortest decimal that reads back as v, in the spirit of Python's repr. */
+/* Python's repr of a float: the shortest decimal that reads back as v, in fixed
+ * notation for exponents -4 ... 15 (with a ".0" on whole numbers), else as 1.5e-05. */
 static void repr(double v, char *buf, size_t n)
 {
-    int p;
+    int p, e;
     if (isnan(v)) {
         snprintf(buf, n, "nan");
         return;
@@ -48,14 +49,17 @@ static void repr(double v, char *buf, size_t n)
         return;
     }
     for (p = 1; p < 17; p++) {
-        snprintf(buf, n, "%.*g", p, v);
+        snprintf(buf, n, "%.*e", p - 1, v);
         if (strtod(buf, NULL) == v)
             break;
     }
-    if (p == 17)
-        snprintf(buf, n, "%.17g", v);
-    if (!strpbrk(buf, ".e"))
-        strncat(buf, ".0", n - strlen(buf) - 1);
+    snprintf(buf, n, "%.*e", p - 1, v);
+    e = atoi(strchr(buf, 'e') + 1);
+    if (-4 <= e && e < 16) {
+        snprintf(buf, n, "%.*f", p - 1 - e > 0 ? p - 1 - e : 0, v);
+        if (strspn(buf, "-0123456789") == strlen(buf))   /* whole: no point in any locale */
+            strncat(buf, ".0", n - strlen(buf) - 1);
+    }
 }
 
 /* Append formatted text to err[0..n), truncating; pos tracks the end. */
@@ -452,6 +456,7 @@ int ggnav_step(ggnav_state *s, const double readings[GGNAV_NREADINGS], double h,
         say(err, n, &pos, " s (readings out of any physical range?)");
         return 1;
     }
+    memcpy(t.u, u, sizeof t.u);
     t.k += 1;
     *s = t;
     return 0;
@@ -461,7 +466,7 @@ int ggnav_step(ggnav_state *s, const double readings[GGNAV_NREADINGS], double h,
 
 /* ggins.earth.ecef_to_geodetic_scalar: Heikkinen's closed form (Zhu 1993), with
  * only + - * / sqrt pow atan2, in the Python's order. */
-static void ecef_to_geodetic(double x, double y, double z, double *lat, double *lon, double *hgt)
+static void ecef_to_geodetic_scalar(double x, double y, double z, double *lat, double *lon, double *hgt)
 {
     const double a = WGS84_A, b = WGS84_A * (1.0 - WGS84_F), e2 = WGS84_E2;
     const double ep2 = WGS84_E2 / (1.0 - WGS84_E2);
@@ -497,5 +502,5 @@ void ggnav_outputs(const ggnav_state *s, double out[GGNAV_NOUTPUTS])
     for (i = 0; i < 3; i++)
         out[9 + i] = x[i];                                               /* w_b */
     out[12] = qw * n; out[13] = qx * n; out[14] = qy * n; out[15] = qz * n;
-    ecef_to_geodetic(x[7], x[8], x[9], &out[16], &out[17], &out[18]);
+    ecef_to_geodetic_scalar(x[7], x[8], x[9], &out[16], &out[17], &out[18]);
 }
