@@ -2,6 +2,7 @@
 
     ggins run [SCENARIO] [--duration S] [--step S] [--record-interval S] [--out DIR]
               [--no-plot] [--junit FILE] [--fmu-dir DIR] [--in-process] [--no-progress]
+              [--navigator python|native]
     ggins build [--out DIR] [--no-systems]
     ggins validate [--fmu-dir DIR]
     ggins scenarios
@@ -46,7 +47,7 @@ def _build_fmus(fmu_dir: Path, models=None) -> dict[str, Path]:
     """Build the FMUs (all, or ``models``); a folder that cannot be written is a user error."""
     from ggins import fmubuild
     try:
-        return fmubuild.build_fmus(fmu_dir, models)
+        return fmubuild.build_fmus(fmu_dir, models, note=_note)
     except OSError as exc:
         raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
 
@@ -58,6 +59,16 @@ def _ensure_fmus(fmu_dir: Path) -> None:
         fmubuild.ensure_fmus(fmu_dir, note=_note)
     except OSError as exc:
         raise UsageError(f"cannot build the FMUs into {fmu_dir}: {exc}") from None
+
+
+def _navigator(fmu_dir: Path, choice: str | None) -> str:
+    """The navigator a run in fmu_dir uses: the choice, or native when it is built."""
+    from ggins import fmubuild
+    path = fmubuild.navigator_fmu(fmu_dir, choice)
+    if not path.is_file():
+        raise UsageError(f"no native navigator in {fmu_dir} (it needs a C compiler: cc); "
+                         "use --navigator python")
+    return "python" if path == fmu_dir / "GGNavigator.fmu" else "native"
 
 
 # --------------------------------------------------------------------------- #
@@ -90,13 +101,15 @@ def cmd_run(args) -> int:
 
     mode = "in-process" if args.in_process else "fmu"
     fmu_dir = None
+    label = mode
     if mode == "fmu":
         fmu_dir = _fmu_dir(args.fmu_dir)
         _ensure_fmus(fmu_dir)
-    _note(f"running {sc.name} ({mode}): {sc.duration:g} s at h = {sc.step:g} s, "
+        label = f"fmu, {_navigator(fmu_dir, args.navigator)} navigator"
+    _note(f"running {sc.name} ({label}): {sc.duration:g} s at h = {sc.step:g} s, "
           f"{sc.n_steps} steps")
     try:
-        res = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir,
+        res = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir, navigator=args.navigator,
                         progress=False if args.no_progress else None)
     except cosim.CosimError as exc:
         message = f"the run failed: {exc}"
@@ -253,6 +266,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--in-process", action="store_true",
                    help="run the navigator and truth in this process, without the FMUs")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
+    r.add_argument("--navigator", choices=("python", "native"), default=None,
+                   help="which GGNavigator FMU: native (C; the default when built) or "
+                        "python (pythonfmu)")
     r.set_defaults(func=cmd_run)
 
     b = sub.add_parser("build", help="build GGNavigator.fmu and GGTruth.fmu")

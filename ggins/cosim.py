@@ -47,6 +47,7 @@ from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__
 from ggins.results import EXPECT_CHANNEL, ResultsWriter, Summary
 from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
+from ggins.fmubuild import navigator_fmu
 from ggins.variables import NAV_INIT_NAMES  # initial-state parameters, OUTPUT_NAMES order
 
 
@@ -435,12 +436,14 @@ def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
 
 
 def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
-        fmu_dir: str | Path | None = None, results_name: str = "results.csv",
+        fmu_dir: str | Path | None = None, navigator: str | None = None, results_name: str = "results.csv",
         progress: bool | None = None, callback: Callable[[int, float], None] | None = None,
         chunk: int = 2048, truth_chunk: int = 1000) -> RunResult:
     """Co-simulate a scenario and stream its results into ``out/results_name``.
 
     mode : "fmu" (GGTruth.fmu + GGNavigator.fmu from ``fmu_dir``) or "in-process".
+    navigator : with mode="fmu", "native" (native/fmi2/GGNavigator.fmu), "python"
+        (the pythonfmu GGNavigator.fmu) or None: the native one when it is built.
     out : results folder (a temporary one when None).
     progress : tqdm bar on stderr; None = only on a terminal and for long runs.
     chunk : rows buffered by the results writer; truth_chunk : samples the
@@ -474,7 +477,7 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
         _, x0 = truth.read()
         init = initial_nav_parameters(x0, scenario.initial_errors)
         if mode == "fmu":
-            nav = _fmu_nav(fmu_dir / "GGNavigator.fmu", scenario, init, truth)
+            nav = _fmu_nav(navigator_fmu(fmu_dir, navigator), scenario, init, truth)
         else:
             try:
                 nav = _InProcessNav(scenario, init)
@@ -483,6 +486,8 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
 
         meta = {"scenario": scenario.name, "description": scenario.description,
                 "source": scenario.source, "mode": mode, "ggins_version": __version__,
+                "navigator": nav.path.relative_to(fmu_dir).as_posix() if mode == "fmu"
+                else "in-process",
                 "step": repr(h), "duration": repr(scenario.duration), "steps": n_steps,
                 "record_every": scenario.record_every,
                 "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(started))}

@@ -145,7 +145,7 @@ def build_native_fmu(fmi: int, out_dir, defaults: dict[str, float], documentatio
     from .fmubuild import DEFAULT_EXPERIMENT
 
     if cbuild.find_cc() is None:
-        raise NativeBuildError("no C compiler (cc, or $CC) on PATH")
+        raise NativeBuildError("no C compiler (cc) on PATH")
     files = source_files(fmi, defaults)
     units = compilation_units(fmi)
     info = {"token": instantiation_token(build_of(files)), "version": __version__}

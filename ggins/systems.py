@@ -2,7 +2,10 @@
 
 The default system is the truth FMU feeding the navigator FMU: the 18
 accelerometer readings ``a1_x … a6_z`` (m/s², body axes) are connected one to
-one, at a fixed communication step of 0.01 s (100 Hz).  The navigator's
+one, at a fixed communication step of 0.01 s (100 Hz).  The navigator is the
+native FMI 2.0 FMU (``native/fmi2/GGNavigator.fmu``) when it is built, else the
+Python one: the two have the same variables, so the descriptions differ only in
+the navigator's file, and with the native navigator only the truth needs Python.  The navigator's
 initial-state parameter defaults equal the initial state of the truth's default
 scenario, so the two FMUs with default parameters form a consistent system and
 no parameter needs to be set.
@@ -36,8 +39,10 @@ So all of them give the project master's (``ggins.cosim``) answer.
 
 Entry point::
 
-    write_systems(out_dir, truth_fmu="GGTruth.fmu", nav_fmu="GGNavigator.fmu",
+    write_systems(out_dir, truth_fmu="GGTruth.fmu", nav_fmu=None,
                   step=0.01, stop_time=60.0) -> dict[str, pathlib.Path]
+
+``nav_fmu`` None: the native FMI 2.0 navigator when built (ggins.fmubuild.navigator_fmu).
 """
 
 from __future__ import annotations
@@ -75,12 +80,21 @@ def _model_description(fmu: Path):
     return read_model_description(str(fmu))
 
 
-def _load_pair(out_dir, truth_fmu: str, nav_fmu: str):
+def _nav_file(out_dir, nav_fmu: str | None) -> str:
+    """The navigator FMU's path relative to out_dir: ``nav_fmu``, or by default the
+    native FMI 2.0 navigator when it is built, else the Python one."""
+    if nav_fmu is not None:
+        return nav_fmu
+    from .fmubuild import navigator_fmu
+    return navigator_fmu(out_dir).relative_to(out_dir).as_posix()
+
+
+def _load_pair(out_dir, truth_fmu: str, nav_fmu: str | None):
     """(truth path, nav path, truth model description, nav model description) of the
     two FMUs in out_dir, refused when a connected variable is missing (naming the FMU
     and the variable)."""
     out_dir = Path(out_dir)
-    tf, nf = out_dir / truth_fmu, out_dir / nav_fmu
+    tf, nf = out_dir / truth_fmu, out_dir / _nav_file(out_dir, nav_fmu)
     tmd, nmd = _model_description(tf), _model_description(nf)
     t_out = {v.name for v in tmd.modelVariables if v.causality == "output"}
     n_in = {v.name for v in nmd.modelVariables if v.causality == "input"}
@@ -97,15 +111,16 @@ def _fmt(x: float) -> str:
 
 
 # --------------------------------------------------------------------------- OSP
-def write_osp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigator.fmu",
+def write_osp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str | None = None,
               step: float = DEFAULT_STEP) -> Path:
     """Write ``OspSystemStructure.xml`` into ``out_dir`` (FMU paths relative to it).
 
-    ``truth_fmu`` / ``nav_fmu`` are file names inside ``out_dir``.  Algorithm
+    ``truth_fmu`` / ``nav_fmu`` are paths relative to ``out_dir``.  Algorithm
     fixedStep with base step ``step`` [s], start time 0.  No initial values:
     the default parameters are a consistent system.
     """
     out_dir = Path(out_dir)
+    nav_fmu = _nav_file(out_dir, nav_fmu)
     _load_pair(out_dir, truth_fmu, nav_fmu)          # the FMUs exist and connect
 
     ET.register_namespace("", _OSP_NS)
@@ -139,7 +154,7 @@ def _ssd_units(mds) -> list:
     return list(units.values())
 
 
-def write_ssp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigator.fmu",
+def write_ssp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str | None = None,
               step: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP) -> Path:
     """Write ``GGSystem.ssp`` (SSP 1.0) into ``out_dir``.
 
@@ -210,7 +225,7 @@ def write_ssp(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigat
 
 
 # --------------------------------------------------------------------- container
-def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigator.fmu",
+def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str | None = None,
                     step: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP) -> Path:
     """Write ``GGSystem.fmu``, an fmpy container FMU holding both FMUs.
 
@@ -227,7 +242,11 @@ def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGN
     ``<InitialUnknowns>`` are filled in (the generator leaves them empty;
     the outputs have no direct feedthrough, they change only inside doStep,
     hence ``dependencies=""``); (3) the independent variable ``time`` is
-    declared first, see below.
+    declared first, see below.  Two fixes of its archive: the generator zips its
+    work folder into a file inside that folder, leaving a stray, truncated
+    ``Container.zip`` in the FMU, which is dropped; ``needsExecutionTool`` is
+    declared true (the truth inside needs a Python with numpy, and so does a
+    Python navigator), with ``documentation/`` saying which FMU needs what.
     """
     import attrs
     from fmpy.container_fmu import Configuration
@@ -242,15 +261,16 @@ def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGN
     truth_c = Component(name=TRUTH, filename=tf, modelDescription=tmd)
     nav_c = Component(name=NAV, filename=nf, modelDescription=nmd)
 
+    native_nav = not nmd.coSimulation.needsExecutionTool
     md = ModelDescription(
         fmiVersion="2.0",
         modelName="GGSystem",
         instantiationToken="{" + str(uuid.uuid4()) + "}",
         description=("ggins default system: GGTruth's 18 readings feed GGNavigator "
-                     f"(fixed step {step} s, Jacobi)"),
+                     f"(fixed step {step} s, Jacobi); {_container_needs(native_nav)}"),
         generationTool=f"ggins {__version__} (fmpy container_fmu)",
         coSimulation=CoSimulation(modelIdentifier="container_fmu",
-                                  fixedInternalStepSize=step),
+                                  fixedInternalStepSize=step, needsExecutionTool=True),
         defaultExperiment=DefaultExperiment(startTime="0.0", stopTime=_fmt(stop_time),
                                             stepSize=_fmt(step)),
         unitDefinitions=_ssd_units((tmd, nmd)),
@@ -310,6 +330,7 @@ def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGN
     part = out_dir / "GGSystem.fmu.part"
     try:
         create_container_fmu(config, work, part)
+        _finish_container(part, native_nav)
         part.replace(path)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -317,13 +338,52 @@ def write_container(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGN
     return path
 
 
-def write_systems(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str = "GGNavigator.fmu",
+def _container_needs(native_nav: bool) -> str:
+    """What a host needs for the container, in one sentence."""
+    if native_nav:
+        return ("needs a Python 3.11 with numpy for GGTruth (a pythonfmu FMU); the "
+                "navigator inside is the native one and needs no Python")
+    return "needs a Python 3.11 with numpy for both FMUs inside (pythonfmu FMUs)"
+
+
+def _finish_container(fmu: Path, native_nav: bool) -> None:
+    """Rewrite the generated archive in place: without the generator's stray
+    ``Container.zip``, with ``documentation/`` (index.html, externalDependencies.txt)."""
+    from .fmudocs import EXTERNAL_DEPENDENCIES
+
+    needs = _container_needs(native_nav)
+    docs = {
+        "documentation/index.html": (
+            "<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>GGSystem</title></head>"
+            "<body><h1>GGSystem: the ggins default system as one FMU</h1>"
+            "<p>An fmpy container FMU: GGTruth's 18 readings feed GGNavigator, fixed step, "
+            "Jacobi. Outputs <code>nav.&lt;name&gt;</code> and <code>truth.&lt;name&gt;</code>, "
+            "parameters likewise. It " + needs + ". Each FMU inside carries its own "
+            "documentation under <code>resources/GGTruth/documentation/</code> and "
+            "<code>resources/GGNavigator/documentation/</code>.</p></body></html>\n"),
+        "documentation/externalDependencies.txt": (
+            f"GGSystem.fmu {needs}.\n\nFor GGTruth inside:\n\n"
+            + EXTERNAL_DEPENDENCIES.format(model="GGTruth")),
+    }
+    tmp = fmu.with_name(fmu.name + ".rewrite")
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            if item.filename != "Container.zip":
+                zout.writestr(item, zin.read(item.filename))
+        for name, text in docs.items():
+            zout.writestr(name, text)
+    tmp.replace(fmu)
+
+
+def write_systems(out_dir, truth_fmu: str = "GGTruth.fmu", nav_fmu: str | None = None,
                   step: float = DEFAULT_STEP, stop_time: float = DEFAULT_STOP) -> dict[str, Path]:
     """Write OspSystemStructure.xml, GGSystem.ssp and GGSystem.fmu into ``out_dir``.
 
-    ``out_dir`` must already hold the two FMUs (file names ``truth_fmu`` and
-    ``nav_fmu``).  Returns {"osp": path, "ssp": path, "container": path}.
+    ``out_dir`` must already hold the two FMUs (paths ``truth_fmu`` and ``nav_fmu``
+    relative to it; ``nav_fmu`` None: the native FMI 2.0 navigator when built).
+    Returns {"osp": path, "ssp": path, "container": path}.
     """
+    nav_fmu = _nav_file(out_dir, nav_fmu)
     return {
         "osp": write_osp(out_dir, truth_fmu, nav_fmu, step),
         "ssp": write_ssp(out_dir, truth_fmu, nav_fmu, step, stop_time),

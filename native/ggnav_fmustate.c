@@ -34,10 +34,10 @@ struct gg_snapshot {
 
 /* The fields, in order (docs/fmu_state.md, "Native GGNavigator"). */
 enum { F_MODE, F_T0, F_PARAMETERS, F_INPUTS, F_K, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT,
-       NFIELDS };
+       F_U, NFIELDS };
 static const struct { const char *name; char type; } FIELDS[NFIELDS] = {
     {"mode", 's'}, {"t0", 'f'}, {"parameters", 'f'}, {"inputs", 'f'}, {"k", 'i'}, {"h", 'f'},
-    {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'}, {"start", 'f'}, {"report", 'f'}};
+    {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'}, {"start", 'f'}, {"report", 'f'}, {"u", 'f'}};
 static const int SERIALIZABLE = GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING | GG_TERMINATED;
 
 static int valid_snapshot(gg_instance *g, const char *fn, const gg_snapshot *s)
@@ -163,6 +163,7 @@ static void write_state(writer *w, const gg_snapshot *s)
     put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
     put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
     put_field(w, F_REPORT, NS, nav->report);
+    put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
 }
 
 gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *state,
@@ -362,7 +363,8 @@ static int read_state(reader *r, gg_snapshot *s)
                         multistep ? ORDER * NS : 0, 1)
         || !get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
                         multistep ? 0 : (uint32_t)(k * ND), 1)
-        || !get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1))
+        || !get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
+        || !get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
         return 0;
     if (k >= 1 && !(nav->h > 0.0))
         return fail(r, "%s", "the step h must be positive");
