@@ -264,11 +264,9 @@ static int read_field(reader *r, int field, uint32_t *count, const unsigned char
         return 0;
     if (type != FIELDS[field].type)
         return fail(r, "the field \"%s\" has the wrong type", name);
-    if (type != 's' && *count > (r->size - r->pos) / 8u)
-        return fail(r, "the field \"%s\" declares more data than the state holds", name);
     bytes = type == 's' ? *count : 8u * (size_t)*count;
-    if (bytes > r->size - r->pos)
-        return fail(r, "the field \"%s\" declares more data than the state holds", name);
+    if ((type != 's' && *count > (r->size - r->pos) / 8u) || bytes > r->size - r->pos)
+        return fail(r, "truncated, or the field \"%s\" declares more data than follows", name);
     *data = r->p + r->pos;
     r->pos += bytes;
     return 1;

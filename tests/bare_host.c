@@ -21,6 +21,10 @@
  *             input, a rollback by get/set and by serialize/deserialize (also into
  *             another instance), refused blobs, a reset; every outcome is checked
  *             against an instance that just runs.
+ *   blobs     OUT is a file of serialized states, each a 4-byte length (machine byte
+ *             order) then its bytes: each is deserialized into an instance that has
+ *             stepped; a refused one must leave its outputs unchanged, an accepted
+ *             one is set and stepped. Prints how many were accepted.
  *
  * Every instance is terminated and freed, the library closed; exit status 0 when
  * every check passed, 1 otherwise (each failure is printed), 2 on a usage error.
@@ -60,6 +64,7 @@ static struct {                    /* the FMU's functions, found by dlsym */
     fmi2SerializedFMUstateSizeTYPE *state_size;
     fmi2SerializeFMUstateTYPE *serialize;
     fmi2DeSerializeFMUstateTYPE *deserialize;
+    fmi2GetRealStatusTYPE *real_status;
 } F;
 
 static int failures = 0;
@@ -416,6 +421,61 @@ static int mode_exercise(const readings_t *r)
     return 0;
 }
 
+/* ------------------------------------------------------------------- blobs */
+
+static int mode_blobs(const readings_t *r, const char *path)
+{
+    env_t env;
+    fmi2Component c = instantiate("blobs", &env);
+    FILE *f = fopen(path, "rb");
+    double before[NOUT], o[NOUT];
+    unsigned int len;
+    long k, accepted = 0, refused = 0;
+    fmi2FMUstate start = NULL;
+    CHECK(c && f, "instantiation or %s failed", path);
+    if (!c || !f)
+        return 1;
+    env.quiet = 1;
+    CHECK(initialise(c), "initialisation");
+    for (k = 0; k < 8 && k + 1 < r->n; k++)
+        step(c, r, k, 1.0, o);
+    CHECK(F.get_state(c, &start) == fmi2OK, "getFMUstate");
+    while (fread(&len, sizeof len, 1, f) == 1) {
+        fmi2Byte *blob = malloc(len ? len : 1);
+        fmi2FMUstate s = NULL;
+        fmi2Status status;
+        if (!blob || fread(blob, 1, len, f) != len) {
+            CHECK(0, "a short blob file");
+            free(blob);
+            break;
+        }
+        CHECK(F.set_state(c, start) == fmi2OK, "back to the start");
+        CHECK(F.get_real(c, out_vr, NOUT, before) == fmi2OK, "getReal");
+        status = F.deserialize(c, blob, len, &s);
+        if (status == fmi2OK) {
+            accepted++;
+            fmi2Real t = 0.0;
+            CHECK(F.set_state(c, s) == fmi2OK, "an accepted state must set");
+            F.real_status(c, fmi2LastSuccessfulTime, &t);      /* Error before initialised */
+            status = F.do_step(c, t, H, fmi2True);
+            CHECK(status == fmi2OK || status == fmi2Discard || status == fmi2Error,
+                  "doStep status %d", (int)status);
+            CHECK(F.free_state(c, &s) == fmi2OK, "freeFMUstate");
+        } else {
+            refused++;
+            CHECK(status == fmi2Error && s == NULL, "a refused blob: status %d", (int)status);
+            CHECK(F.get_real(c, out_vr, NOUT, o) == fmi2OK && !memcmp(o, before, sizeof o),
+                  "a refused blob changed the instance");
+        }
+        free(blob);
+    }
+    fclose(f);
+    CHECK(F.free_state(c, &start) == fmi2OK, "freeFMUstate");
+    finish(c);
+    printf("bare_host: blobs: %ld accepted, %ld refused\n", accepted, refused);
+    return 0;
+}
+
 /* -------------------------------------------------------------------- main */
 
 static int load(const char *fmu, void **lib)
@@ -467,6 +527,7 @@ static int load(const char *fmu, void **lib)
     FIND(state_size, "fmi2SerializedFMUstateSize")
     FIND(serialize, "fmi2SerializeFMUstate")
     FIND(deserialize, "fmi2DeSerializeFMUstate")
+    FIND(real_status, "fmi2GetRealStatus")
     return 1;
 }
 
@@ -476,8 +537,10 @@ int main(int argc, char **argv)
     void *lib = NULL;
     int i;
     if (argc < 4 || (strcmp(argv[3], "run") && strcmp(argv[3], "threads")
-                     && strcmp(argv[3], "exercise"))) {
-        fprintf(stderr, "usage: %s FMU_DIR READINGS.csv run|threads|exercise [OUT]\n", argv[0]);
+                     && strcmp(argv[3], "exercise") && strcmp(argv[3], "blobs"))
+        || (!strcmp(argv[3], "blobs") && argc < 5)) {
+        fprintf(stderr, "usage: %s FMU_DIR READINGS.csv run|threads|exercise|blobs [OUT]\n",
+                argv[0]);
         return 2;
     }
     for (i = 0; i < NIN; i++)
@@ -498,6 +561,8 @@ int main(int argc, char **argv)
         mode_run(&r, argc > 4 ? argv[4] : NULL);
     else if (!strcmp(argv[3], "threads"))
         mode_threads(&r);
+    else if (!strcmp(argv[3], "blobs"))
+        mode_blobs(&r, argv[4]);
     else
         mode_exercise(&r);
     free(r.t);

@@ -1,0 +1,878 @@
+"""The native GGNavigator FMUs, FMI 2.0 and FMI 3.0 in C (issue 9).
+
+In layers: the interface is today's, generated from one table; a bare C host with no
+Python in its process runs the 600 s flight, two instances bit-identical, on threads
+too, and under ASan/UBSan and TSan; the FMI behaviour (errors, discards, FMU state)
+through fmpy, FMI 2.0 and 3.0; the goldens and the Python navigator, bit for bit;
+the importers (fmpy validate and simulate_fmu, libcosim, the container); the source
+FMU alone; the build without a compiler. Every test that needs a C compiler skips,
+saying so, when there is none.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+import struct
+import subprocess
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi1 import FMICallException
+from fmpy.util import read_csv
+from fmpy.validation import validate_fmu
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ggins import INPUT_NAMES, OUTPUT_NAMES, cbuild, fmubuild, fmudocs, fmustate, nativebuild
+from ggins import variables
+from ggins.fmustate import Field, counts
+from ggins.navigator import Navigator
+from ggins.scenario import load
+from test_fmu_lifecycle import (DISCARD, ERROR, OK, Host, flight, in_process_nav,  # noqa: F401
+                                run_nav, truth)
+# The navigator's FMU behaviour, as the Python FMU's tests state it, run again on the
+# native FMI 2.0 FMU through this module's `nav` fixture.
+from test_fmu_lifecycle import (  # noqa: F401
+    test_fmu_navigator_is_bit_identical_to_in_process,
+    test_navigator_state_rollback_is_bit_identical,
+    test_non_finite_input_is_discarded_and_retry_continues_exactly,
+    test_outputs_are_valid_in_initialisation_mode, test_step_rounding_by_the_host_is_absorbed,
+    test_wrong_step_size_and_skipped_steps_are_discarded)
+from test_fmu_state import _mutations
+
+HERE = Path(__file__).resolve().parent
+GOLDEN = HERE / "golden"
+H = 0.01
+NO_CC = "no C compiler (cc) on PATH: the native FMUs are not built, nothing to test"
+#: A host process for the native FMU: no Python, no preloads (checked in run_host).
+BARE_ENV = {"PATH": "/usr/bin:/bin", "LC_ALL": "C"}
+SANITIZE = {"asan": ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                     "-fno-omit-frame-pointer", "-g"),
+            "tsan": ("-fsanitize=thread", "-g")}
+#: The documented fields of a native GGNavigator state (docs/fmu_state.md), in order.
+NATIVE_SCHEMA = [Field("mode", "s", range(17)), Field("t0", "f", counts(1)),
+                 Field("parameters", "f", counts(18), finite=False),
+                 Field("inputs", "f", counts(18), finite=False), Field("k", "i", counts(1)),
+                 Field("h", "f", counts(0, 1)), Field("x", "f", counts(0, 16)),
+                 Field("lo", "f", counts(0, 16)), Field("hist", "f", counts(0, 96)),
+                 Field("start", "f", range(0, 61, 12)), Field("report", "f", counts(16)),
+                 Field("u", "f", counts(0, 12))]
+
+
+# --------------------------------------------------------------------------- fixtures
+
+@pytest.fixture(scope="module")
+def native(built_fmus):
+    """{FMI version: path} of the native FMUs that ggins build wrote."""
+    if cbuild.find_cc() is None:
+        pytest.skip(NO_CC)
+    paths = {fmi: built_fmus / rel for fmi, rel in nativebuild.NATIVE_FMUS.items()}
+    for p in paths.values():
+        assert p.is_file(), f"{p} was not built although there is a compiler"
+    return paths
+
+
+@pytest.fixture(scope="module")
+def unzipped(native, tmp_path_factory):
+    """{FMI version: folder} of the extracted native FMUs, removed afterwards."""
+    root = tmp_path_factory.mktemp("native_unzipped")
+    dirs = {fmi: Path(extract(str(p), str(root / f"fmi{fmi}"))) for fmi, p in native.items()}
+    yield dirs
+    shutil.rmtree(root, ignore_errors=True)
+
+
+@pytest.fixture
+def nav(native):
+    """The native FMI 2.0 navigator through fmpy (the lifecycle tests' host), freed after."""
+    h = Host(native[2], "nav")
+    yield h
+    h.close()
+
+
+@pytest.fixture(scope="module")
+def flight_600(tmp_path_factory):
+    """The default flight at 100 Hz for 600 s from GGNavigator's default parameters:
+    the Python navigator's run (fmudocs.ReferenceRun) and its readings as a CSV file in
+    the format of GGNavigator_in.csv (%.17g: exact when read back)."""
+    run = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=600.0)
+    path = tmp_path_factory.mktemp("flight600") / "readings.csv"
+    np.savetxt(path, np.column_stack([run.t, run.readings]), fmt="%.17g", delimiter=",",
+               header=",".join(f'"{n}"' for n in ("time", *INPUT_NAMES)), comments="")
+    yield run, path
+    shutil.rmtree(path.parent, ignore_errors=True)
+
+
+def compile_fmu_library(sources: Path, fmi: int, output: Path, flags=()) -> Path:
+    """The FMU's binary from its sources/ alone, with the units its description lists."""
+    return cbuild.compile_shared([sources / u for u in nativebuild.compilation_units(fmi)],
+                                 output, include_dirs=[sources],
+                                 extra_flags=(*nativebuild.EXTRA_FLAGS, *flags))
+
+
+@pytest.fixture(scope="module")
+def bare_host(unzipped, tmp_path_factory):
+    """(compile(flags) -> executable, FMU folder with a library built with the same
+    flags): the bare host and the native FMI 2.0 FMU, plain or with sanitizers."""
+    root = tmp_path_factory.mktemp("bare_host")
+    made = {}
+
+    def build(kind=None):
+        if kind not in made:
+            flags = SANITIZE.get(kind, ())
+            fmu = root / f"fmu_{kind}"
+            shutil.copytree(unzipped[2], fmu)
+            if kind is not None:
+                compile_fmu_library(fmu / "sources", 2, fmu / nativebuild.binary_path(2), flags)
+            exe = cbuild.compile_program([HERE / "bare_host.c"], root / f"bare_host_{kind}",
+                                         include_dirs=[fmu / "sources"],
+                                         extra_flags=("-pthread", *flags))
+            made[kind] = (exe, fmu)
+        return made[kind]
+    yield build
+    shutil.rmtree(root, ignore_errors=True)
+
+
+def run_host(exe, fmu, readings, mode, out=None, env=()):
+    """Run the bare host with no Python in its process or environment."""
+    environ = {**BARE_ENV, **dict(env)}
+    assert not [k for k in environ if k.startswith("PYTHON") or k == "LD_PRELOAD"]
+    cmd = [str(exe), str(fmu), str(readings), mode] + ([str(out)] if out else [])
+    return subprocess.run(cmd, env=environ, capture_output=True, text=True, timeout=600)
+
+
+def outputs_of(path: Path, n: int) -> np.ndarray:
+    """The bare host's outputs file: n rows of (t, 19 outputs) float64."""
+    return np.fromfile(path, dtype=np.float64).reshape(n, 1 + len(OUTPUT_NAMES))
+
+
+# --------------------------------------------------------------------------- interface
+
+def _variables(path):
+    md = read_model_description(str(path))
+    return md, [(v.name, v.valueReference, v.causality, v.variability, v.initial, v.unit,
+                 v.start, v.description) for v in md.modelVariables]
+
+
+def test_fmi2_interface_is_todays_python_navigator(built_fmus, native):
+    """It swaps in without touching a connection: every variable's name, value
+    reference, causality, variability, unit, start value and description."""
+    py, py_vars = _variables(built_fmus / "GGNavigator.fmu")
+    md, c_vars = _variables(native[2])
+    strip = lambda vs: [v[:4] + v[5:] for v in vs]  # noqa: E731 - `initial` is written out
+    assert strip(c_vars) == strip(py_vars)
+    assert [u.name for u in md.unitDefinitions] == [u.name for u in py.unitDefinitions]
+    assert md.defaultExperiment.stepSize == py.defaultExperiment.stepSize
+    assert md.description == py.description
+    assert [u.variable.name for u in md.outputs] == list(OUTPUT_NAMES)
+    assert [u.variable.name for u in md.initialUnknowns] == list(OUTPUT_NAMES)
+    cs = md.coSimulation
+    assert not cs.needsExecutionTool and not cs.canHandleVariableCommunicationStepSize
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate
+    assert md.guid == nativebuild.instantiation_token(
+        nativebuild.build_of({"ggnav_build.h": zipfile.ZipFile(native[2]).read(
+            "sources/ggnav_build.h")}))
+
+
+def test_fmi3_interface_is_the_same_variables_as_arrays(native):
+    md = read_model_description(str(native[3]))
+    by = {v.name: v for v in md.modelVariables}
+    assert by["time"].causality == "independent"
+    groups = {g.name: g for g in variables.NAVIGATOR.groups}
+    assert [v.name for v in md.modelVariables][1:] == list(groups)
+    assert [tuple(v.shape) for v in md.modelVariables][1:] == [g.shape for g in groups.values()]
+    assert by["a"].shape == (6, 3) and by["a"].causality == "input"
+    assert by["q0"].shape == (4,) and by["r"].shape == (3,)
+    flat2 = {v.name: v for v in read_model_description(str(native[2])).modelVariables}
+    for name, g in groups.items():
+        v = by[name]
+        assert (v.type, v.causality, v.variability, v.unit) == \
+            ("Float64", g.causality, g.variability, g.unit)
+        if g.causality == "parameter":    # the same start values, element by element
+            starts = [float(x) for x in str(v.start).split()]
+            assert starts == [float(flat2[e].start) for e in g.elements]
+    assert md.coSimulation.canGetAndSetFMUstate and not md.coSimulation.needsExecutionTool
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmpy_validate_is_clean(native, fmi):
+    assert validate_fmu(str(native[fmi])) == []
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_fmu_carries_its_sources_and_lists_them(native, fmi):
+    z = zipfile.ZipFile(native[fmi])
+    names = set(z.namelist())
+    units = nativebuild.compilation_units(fmi)
+    if fmi == 2:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+        listed = [f.get("name") for f in root.iter("File")]
+    else:
+        listed = [f.get("name") for f in
+                  ET.fromstring(z.read("sources/buildDescription.xml")).iter("SourceFile")]
+    assert listed == units
+    assert {f"sources/{u}" for u in units} <= names
+    assert nativebuild.binary_path(fmi) in names
+    assert {"documentation/index.html", "documentation/errors.png"} <= names
+    assert "documentation/externalDependencies.txt" not in names       # it needs nothing
+
+
+def test_python_fmus_follow_the_variable_table(built_fmus):
+    for model in variables.MODELS.values():
+        md = read_model_description(str(built_fmus / f"{model.identifier}.fmu"))
+        got = [(v.name, v.valueReference, v.causality, v.unit, v.description)
+               for v in md.modelVariables]
+        want = [(s.name, s.vr, s.causality, s.unit, s.description)
+                for s in model.scalars(fmubuild.navigator_defaults())]
+        assert got == want, model.identifier
+
+
+def test_readme_variable_tables_are_generated_from_the_table():
+    readme = (HERE.parent / "README.md").read_text(encoding="utf-8")
+    assert "<!-- variables GGNavigator -->" in readme
+    assert variables.update_readme(readme) == readme, \
+        "regenerate with: python -m ggins.variables README.md"
+
+
+# ------------------------------------------------------------- documentation, reference files
+
+def test_every_fmu_carries_its_documentation(built_fmus, native):
+    for path, kind in [(built_fmus / "GGNavigator.fmu", "python"),
+                       (built_fmus / "GGTruth.fmu", "python"), (native[2], "native"),
+                       (native[3], "native")]:
+        z = zipfile.ZipFile(path)
+        page = z.read("documentation/index.html").decode()
+        for words in ("Semantics", "Failure behaviour", "errors.png", "Variables", "the paper"):
+            assert words in page, (path, words)
+        assert z.read("documentation/errors.png")[:8] == b"\x89PNG\r\n\x1a\n"
+        if kind == "python":
+            deps = z.read("documentation/externalDependencies.txt").decode()
+            for words in ("3.11", "numpy", "LD_PRELOAD", "PYTHONHOME", "PYTHONPATH",
+                          "free every instance", "#202"):
+                assert words in deps, (path, words)
+    assert "exitInitializationMode</code> returns Error" in \
+        zipfile.ZipFile(native[2]).read("documentation/index.html").decode()
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_reference_files_follow_the_cross_check_rules(native, fmi):
+    folder = native[fmi].parent
+    md = read_model_description(str(native[fmi]))
+    names = {v.name for v in md.modelVariables}
+    for name in ("GGNavigator_in.csv", "GGNavigator_ref.csv"):
+        path = folder / name
+        assert path.stat().st_size <= fmudocs.MAX_CSV_BYTES
+        header = [h.strip('"') for h in path.read_text().splitlines()[0].split(",")]
+        assert header[0] == "time" and set(header[1:]) <= names, header
+    opt = dict(line.split(", ") for line in (folder / "GGNavigator_ref.opt").read_text()
+               .splitlines())
+    assert float(opt["StepSize"]) == H and float(opt["StopTime"]) == fmudocs.REFERENCE_DURATION
+    assert {"StartTime", "RelTol"} <= set(opt)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_simulate_fmu_with_the_input_table_reproduces_the_reference(native, fmi):
+    folder = native[fmi].parent
+    inputs, ref = read_csv(folder / "GGNavigator_in.csv"), read_csv(folder / "GGNavigator_ref.csv")
+    res = simulate_fmu(str(native[fmi]), stop_time=fmudocs.REFERENCE_DURATION, step_size=H,
+                       output_interval=H, input=inputs, output=list(ref.dtype.names[1:]))
+    assert len(res) == len(ref)
+    for name in ref.dtype.names[1:]:          # bit for bit: the reference is Python's
+        assert np.array_equal(res[name], ref[name]), name
+
+
+# --------------------------------------------------------------------------- bare C host
+
+def test_bare_host_runs_600_s_with_no_python_and_two_identical_instances(bare_host,
+                                                                          flight_600, tmp_path):
+    exe, fmu = bare_host()
+    run, readings = flight_600
+    out = tmp_path / "outputs.f64"
+    r = run_host(exe, fmu, readings, "run", out)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "bare_host: ok" in r.stdout and not r.stderr, r.stderr
+    got = outputs_of(out, len(run.t))
+    assert np.array_equal(got[:, 0], run.t)
+    # Every output at every one of the 60001 points equals the Python navigator's, so
+    # the errors against the truth are the same numbers.
+    assert np.array_equal(got[:, 1:], run.outputs)
+    err = np.linalg.norm(got[:, 1:4] - run.truth[:, 0:3], axis=1)
+    assert err.max() == np.linalg.norm(run.outputs[:, 0:3] - run.truth[:, 0:3], axis=1).max()
+    assert err[6:].max() < 1e-5                                   # metres: it navigates
+
+
+def test_bare_host_threads_are_bit_identical_to_one_after_the_other(bare_host, flight_600):
+    exe, fmu = bare_host()
+    r = run_host(exe, fmu, flight_600[1], "threads")
+    assert r.returncode == 0 and "bit-identical to the sequential runs: yes" in r.stdout, \
+        r.stdout + r.stderr
+
+
+def test_bare_host_exercises_the_failure_paths(bare_host, native):
+    exe, fmu = bare_host()
+    r = run_host(exe, fmu, native[2].parent / "GGNavigator_in.csv", "exercise")
+    assert r.returncode == 0 and "0 failure(s)" in r.stdout, r.stdout + r.stderr
+
+
+def test_sanitizers_report_nothing(bare_host, native, tmp_path):
+    """ASan, UBSan and LeakSanitizer over a NaN input, rollbacks, refused blobs, a reset,
+    an invalid parameter and calls out of order; every byte freed (the host dlcloses)."""
+    exe, fmu = bare_host("asan")
+    readings = native[2].parent / "GGNavigator_in.csv"
+    env = {"ASAN_OPTIONS": "detect_leaks=1", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    for mode in ("exercise", "run", "threads"):
+        r = run_host(exe, fmu, readings, mode, tmp_path / "o.f64" if mode == "run" else None,
+                     env)
+        assert r.returncode == 0, (mode, r.stdout, r.stderr[-3000:])
+        assert "Sanitizer" not in r.stderr and "runtime error" not in r.stderr, r.stderr
+
+
+def test_thread_sanitizer_reports_nothing(bare_host, native):
+    exe, fmu = bare_host("tsan")
+    r = run_host(exe, fmu, native[2].parent / "GGNavigator_in.csv", "threads",
+                 env={"TSAN_OPTIONS": "halt_on_error=1"})
+    assert r.returncode == 0 and "ThreadSanitizer" not in r.stderr, r.stderr[-3000:]
+    assert "bit-identical to the sequential runs: yes" in r.stdout
+
+
+def test_bare_host_survives_any_serialized_state(bare_host, native, tmp_path):
+    """Random, truncated, flipped, re-versioned and huge-count blobs, in a C host under
+    ASan and UBSan: every one refused with the instance unchanged, or a valid state."""
+    from test_fmu_state import _flip, _huge_count
+    exe, fmu = bare_host("asan")
+    good = [_blob_after(native[2], k) for k in (0, 3, 8)]
+    rng = np.random.default_rng(9)
+    invalid = [rng.bytes(int(n)) for n in rng.integers(0, 400, 60)]      # must be refused
+    maybe = list(good)                       # a flip in a number may still be a valid state
+    for g in good:
+        invalid += [g[:int(i)] for i in rng.integers(0, len(g), 60)]
+        invalid += [g[:8] + struct.pack("=I", v) + g[12:] for v in (0, 2, 2**32 - 1)]
+        invalid += [_huge_count(g, int(i), n) for i in range(4) for n in (2**32 - 1, 2**31)]
+        invalid.append(g + b"\0")
+        maybe += [_flip(g, int(i), int(b)) for i, b in zip(rng.integers(0, len(g), 200),
+                                                            rng.integers(1, 256, 200))]
+    for name, corpus, lo, hi in (("invalid", invalid, 0, 0), ("mutated", maybe, len(good),
+                                                              len(maybe))):
+        path = tmp_path / f"{name}.bin"
+        path.write_bytes(b"".join(struct.pack("=I", len(b)) + b for b in corpus))
+        r = run_host(exe, fmu, native[2].parent / "GGNavigator_in.csv", "blobs", path,
+                     {"ASAN_OPTIONS": "detect_leaks=1"})
+        assert r.returncode == 0 and "Sanitizer" not in r.stderr, r.stdout + r.stderr[-3000:]
+        accepted = int(r.stdout.split("blobs: ")[1].split(" accepted")[0])
+        assert lo <= accepted <= hi, (name, r.stdout)
+
+
+# --------------------------------------------------------------- FMI through fmpy, both
+
+class Host3:
+    """One native FMI 3.0 instance through fmpy's FMU3Slave, its log captured: the
+    same methods as the FMI 2.0 Host (set/get by FMI 2.0 name, step -> status)."""
+
+    def __init__(self, folder, name="nav3"):
+        from fmpy.fmi3 import FMU3Slave
+        self.md = read_model_description(str(folder))
+        self.var = {v.name: v for v in self.md.modelVariables}
+        self.groups = {g.name: g for g in variables.NAVIGATOR.groups}
+        self.log = []
+        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=str(folder), instanceName=name,
+                             modelIdentifier=self.md.coSimulation.modelIdentifier)
+        self.fmu.instantiate(loggingOn=True, logMessage=self._logger)
+
+    def _logger(self, env, status, category, message):
+        self.log.append((status, message.decode("utf-8", "replace")))
+
+    def messages(self, min_status=0):
+        return [m for s, m in self.log if s >= min_status]
+
+    def init(self, start=0.0, **params):
+        self.fmu.enterInitializationMode(startTime=start)
+        for name, value in params.items():
+            self.fmu.setFloat64([self.var[name].valueReference], list(np.ravel(value)))
+        self.fmu.exitInitializationMode()
+
+    def set(self, names, values):
+        assert list(names) == list(INPUT_NAMES)
+        self.fmu.setFloat64([self.var["a"].valueReference], list(values))
+
+    def get(self, names=OUTPUT_NAMES):
+        assert list(names) == list(OUTPUT_NAMES)
+        outs = [g for g in self.groups.values() if g.causality == "output"]
+        return self.fmu.getFloat64([self.var[g.name].valueReference for g in outs],
+                                   len(OUTPUT_NAMES))
+
+    def step(self, t, h=H):
+        try:
+            self.fmu.doStep(t, h)
+            return OK
+        except FMICallException as exc:
+            return exc.status
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        except FMICallException:
+            pass
+        self.fmu.freeInstance()
+
+
+def make_host(fmi, native, unzipped, name="inst"):
+    return Host(native[2], name) if fmi == 2 else Host3(unzipped[3], name)
+
+
+def _params(fmi, init):
+    """Navigator(**init) arguments as parameters of the FMI ``fmi`` FMU."""
+    groups = dict(zip(("L", "omega_e", "r0", "v0", "g0", "w0", "q0"), init.values()))
+    if fmi == 3:
+        return groups
+    return {e: float(v) for name, value in groups.items()
+            for e, v in zip(variables.NAVIGATOR.group(name).elements, np.ravel(value))}
+
+
+def _drive(host, readings, h, k0=0):
+    out = [host.get()]
+    for k, a in enumerate(readings, start=k0):
+        host.set(INPUT_NAMES, list(a))
+        assert host.step(k * h, h) == OK, host.messages(DISCARD)
+        out.append(host.get())
+    return out
+
+
+def _golden(name):
+    return json.loads((GOLDEN / name).read_text())
+
+
+def _unhex(values):
+    return [float.fromhex(v) for v in values]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmus_reproduce_the_golden_600_s_run(native, unzipped, fmi):
+    g = _golden("flight_600s.json")
+    init = {k: (float.fromhex(v) if isinstance(v, str) else _unhex(v))
+            for k, v in g["init"].items()}
+    readings = np.fromfile(GOLDEN / g["readings_file"], "<f8").reshape(g["steps"], 18)
+    host = make_host(fmi, native, unzipped)
+    try:
+        host.init(**_params(fmi, init))
+        out = _drive(host, readings, float.fromhex(g["h"]))
+    finally:
+        host.close()
+    assert hashlib.sha256(np.asarray(out, "<f8").tobytes()).hexdigest() == g["sha256"]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("scenario", ["flight", "tumbling"])
+def test_fmus_reproduce_the_golden_start_up(native, unzipped, fmi, scenario):
+    g = _golden("startup.json")[scenario]
+    init = {k: (float.fromhex(v) if isinstance(v, str) else _unhex(v))
+            for k, v in g["init"].items()}
+    host = make_host(fmi, native, unzipped)
+    try:
+        host.init(**_params(fmi, init))
+        out = _drive(host, [_unhex(s["readings"]) for s in g["steps"][1:]],
+                     float.fromhex(g["h"]))
+    finally:
+        host.close()
+    assert out == [_unhex(s["outputs"]) for s in g["steps"]]
+
+
+def test_tumbling_body_120_s_through_the_fmu_equals_the_python_navigator(native):
+    from ggins.roundtrip import navigate
+    sc = load("tumbling")
+    trip = navigate(sc.truth(H), 120.0)
+    s0 = trip.states[0]
+    init = {"L": sc.gradiometer.L, "omega_e": sc.omega_e, "r0": s0[0:3], "v0": s0[3:6],
+            "g0": s0[6:9], "w0": s0[9:12], "q0": s0[12:16]}
+    readings, _ = sc.truth(H).sample(np.arange(len(trip.states) - 1) * H)
+    host = Host(native[2], "tumbling")
+    try:
+        host.init(**_params(2, init))
+        out = np.array(_drive(host, readings, H))
+    finally:
+        host.close()
+    assert np.array_equal(out, trip.outputs)          # every output, bit for bit
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+@pytest.mark.parametrize("params, words", [
+    ({"L": 0.0}, ["baseline L must be positive"]), ({"L": -0.1}, ["L"]),
+    ({"q0_w": 2.0}, ["unit quaternion"]), ({"r0_x": math.nan}, ["r0_e", "finite"]),
+    ({"v0_y": math.inf}, ["v0_e"]), ({"omega_e": math.nan}, ["omega_e"]),
+])
+def test_invalid_parameters_make_exit_initialization_return_error(native, unzipped, fmi,
+                                                                  params, words):
+    host = make_host(fmi, native, unzipped)
+    try:
+        if fmi == 3:          # the same scalar, in its array
+            (name, value), = params.items()
+            g = next(g for g in variables.NAVIGATOR.groups if name in g.elements)
+            array = [float(fmubuild.navigator_defaults()[e]) for e in g.elements]
+            array[g.elements.index(name)] = value
+            params = {g.name: array}
+        with pytest.raises(FMICallException) as exc:
+            host.init(**params)
+        assert exc.value.status == ERROR
+        msg = [m for m in host.messages(ERROR) if "ExitInitializationMode" in m]
+        assert msg and all(w in msg[0] for w in words), host.log
+        assert host.step(0.0) == ERROR                  # not running
+        host.fmu.reset()                                # then it starts again
+        host.init()
+        host.set(INPUT_NAMES, [0.0] * 18)
+        assert host.step(0.0) == OK
+    finally:
+        host.close()
+
+
+def test_calls_out_of_order_are_errors_with_a_message(native):
+    h = Host(native[2], "order")
+    f = h.fmu
+    try:
+        calls = [("doStep before initialisation", lambda: f.doStep(0.0, H)),
+                 ("getReal before initialisation", lambda: f.getReal([h.vr["r_x"]])),
+                 ("exit before enter", lambda: f.exitInitializationMode()),
+                 ("terminate before initialisation", lambda: f.terminate())]
+        for what, call in calls:
+            n = len(h.log)
+            with pytest.raises(FMICallException) as exc:
+                call()
+            assert exc.value.status == ERROR, what
+            assert any("not allowed in state instantiated" in m for _, m in h.log[n:]), what
+        h.init()
+        for what, call, words in [
+                ("an output set", lambda: f.setReal([h.vr["r_x"]], [1.0]), "output r_x"),
+                ("a parameter after initialisation", lambda: f.setReal([h.vr["L"]], [0.2]),
+                 "parameter L cannot be set after initialization"),
+                ("an unknown reference", lambda: f.getReal([10_000]), "value reference 10000"),
+                ("an Integer", lambda: f.getInteger([0]), "no Integer variables"),
+                ("initialise twice", lambda: f.enterInitializationMode(), "not allowed")]:
+            n = len(h.log)
+            with pytest.raises(FMICallException) as exc:
+                call()
+            assert exc.value.status == ERROR, what
+            assert any(words in m for _, m in h.log[n:]), (what, h.log[n:])
+        assert f.getReal([h.vr["L"]]) == [0.1]          # nothing was set
+        h.set(INPUT_NAMES, [0.0] * 18)
+        assert h.step(0.0) == OK
+    finally:
+        h.close()
+
+
+# --------------------------------------------------------------------------- FMU state
+
+def _build_id(fmu_path):
+    text = zipfile.ZipFile(fmu_path).read("sources/ggnav_build.h").decode()
+    return nativebuild.build_of({"ggnav_build.h": text.encode()})
+
+
+def _blob_after(fmu_path, k, fmi_host=None):
+    """A serialized state of the native FMI 2.0 FMU after k steps of the flight (k = 0:
+    initialised, no step)."""
+    readings = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.2).readings
+    h = fmi_host or Host(fmu_path, f"blob{k}")
+    try:
+        h.init()
+        _drive(h, readings[:k], H)
+        state = h.fmu.getFMUstate()
+        blob = bytes(h.fmu.serializeFMUstate(state))
+        h.fmu.freeFMUstate(state)
+        return blob
+    finally:
+        if fmi_host is None:
+            h.close()
+
+
+def test_a_native_state_holds_the_documented_fields(native):
+    build = _build_id(native[2])
+    for k in (0, 3, 8):
+        f = fmustate.decode(_blob_after(native[2], k), "GGNavigator", build, NATIVE_SCHEMA)
+        assert f["mode"] == "initialised" and f["k"] == (k,)
+        assert len(f["h"]) == (k >= 1) and len(f["u"]) == 12 * (k >= 1)
+        assert len(f["x"]) == len(f["lo"]) == 16 * (k >= 6) and len(f["hist"]) == 96 * (k >= 6)
+        assert len(f["start"]) == 12 * k * (k < 6)
+        assert list(f["parameters"]) == [fmubuild.navigator_defaults()[n] for n in
+                                         variables.NAVIGATOR.names("parameter")]
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_a_serialized_state_continues_bit_for_bit_in_a_fresh_instance(native, unzipped, fmi):
+    readings = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.3).readings
+    a, b = make_host(fmi, native, unzipped, "a"), make_host(fmi, native, unzipped, "b")
+    try:
+        a.init()
+        _drive(a, readings[:9], H)
+        state = a.fmu.getFMUstate() if fmi == 2 else a.fmu.getFMUState()
+        blob = bytes(a.fmu.serializeFMUstate(state) if fmi == 2 else
+                     a.fmu.serializeFMUState(state))
+        (a.fmu.freeFMUstate if fmi == 2 else a.fmu.freeFMUState)(state)
+        ahead = _drive(a, readings[9:20], H, 9)
+        restored = (b.fmu.deSerializeFMUstate if fmi == 2 else b.fmu.deserializeFMUState)(blob)
+        (b.fmu.setFMUstate if fmi == 2 else b.fmu.setFMUState)(restored)   # b: instantiated
+        (b.fmu.freeFMUstate if fmi == 2 else b.fmu.freeFMUState)(restored)
+        assert _drive(b, readings[9:20], H, 9) == ahead
+    finally:
+        a.close()
+        b.close()
+
+
+def test_refused_states_say_why_and_change_nothing(built_fmus, native):
+    build = _build_id(native[2])
+    good = _blob_after(native[2], 8)
+    f = fmustate.decode(good, "GGNavigator", build, NATIVE_SCHEMA)
+
+    def edited(**changes):
+        fields = [(s.name, s.kind, changes.get(s.name, f[s.name])) for s in NATIVE_SCHEMA]
+        return fmustate.encode("GGNavigator", build, fields)
+
+    v = len(fmustate.MAGIC)
+    py_nav = Host(built_fmus / "GGNavigator.fmu", "python")
+    try:
+        py_nav.init()
+        state = py_nav.fmu.getFMUstate()
+        python_blob = bytes(py_nav.fmu.serializeFMUstate(state))
+        py_nav.fmu.freeFMUstate(state)
+    finally:
+        py_nav.close()
+    cases = {
+        "no GGINSFMU magic": b"X" + good[1:],
+        "format version 2": good[:v] + struct.pack("=I", 2) + good[v + 4:],
+        "other byte order": good[:v + 4] + struct.pack("=I", 0x04030201) + good[v + 8:],
+        'of model "GGTruth"': fmustate.encode("GGTruth", build, []),
+        "of build": python_blob,                              # the Python FMU's blob
+        "truncated": good[:-3],
+        "bytes follow the last field": good + b"\0",
+        '"x" has the wrong number': edited(x=f["x"][:15]),
+        '"report" holds a non-finite': edited(report=(math.nan,) + f["report"][1:]),
+        "step h must be positive": edited(h=(-0.01,)),
+        "k is out of range": edited(k=(-1,)),
+        "unknown mode": edited(mode="refused"),
+        "parameters are invalid": edited(parameters=(-0.1,) + f["parameters"][1:]),
+        "declares more data than follows": good.replace(b"\x04hist" + b"f" + struct.pack("=I", 96),
+                                           b"\x04hist" + b"f" + struct.pack("=I", 2**31)),
+    }
+    h = Host(native[2], "refusals")
+    try:
+        h.init()
+        before = h.get()
+        for why, blob in cases.items():
+            n = len(h.log)
+            with pytest.raises(FMICallException) as exc:
+                h.fmu.deSerializeFMUstate(blob)
+            assert exc.value.status == ERROR, why
+            msg = [m for _, m in h.log[n:]]
+            assert msg and "refused" in msg[0] and why in msg[0], (why, msg)
+            assert h.get() == before
+        h.set(INPUT_NAMES, [0.0] * 18)
+        assert h.step(0.0) == OK
+    finally:
+        h.close()
+
+
+def test_the_fmi2_and_fmi3_fmus_refuse_each_others_states(native, unzipped):
+    blob2 = _blob_after(native[2], 3)
+    h = Host3(unzipped[3], "fmi3")
+    try:
+        h.init()
+        with pytest.raises(FMICallException):
+            h.fmu.deserializeFMUState(blob2)
+        assert any("build" in m and "refused" in m for m in h.messages(ERROR))
+    finally:
+        h.close()
+
+
+@pytest.fixture(scope="module")
+def good_native_blobs(native):
+    return [_blob_after(native[2], k) for k in (0, 3, 8, 8)]
+
+
+@pytest.fixture(scope="module")
+def fuzz_host(native):
+    """A native FMI 2.0 instance after 8 steps, and its state then (freed afterwards)."""
+    h = Host(native[2], "fuzz")
+    h.init()
+    _drive(h, fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.1).readings[:8], H)
+    start = h.fmu.getFMUstate()
+    yield h, start
+    h.fmu.freeFMUstate(start)
+    h.close()
+
+
+@settings(max_examples=150, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
+@given(data=st.data())
+def test_any_blob_is_refused_or_restores_a_valid_state(native, fuzz_host, good_native_blobs,
+                                                        data):
+    """Random bytes, valid blobs truncated, flipped, re-versioned, of another model,
+    with huge counts (the Python FMUs' fuzz strategy)."""
+    blob = data.draw(_mutations(good_native_blobs))
+    h, start = fuzz_host
+    h.fmu.setFMUstate(start)
+    before = h.get()
+    n = len(h.log)
+    try:
+        state = h.fmu.deSerializeFMUstate(blob)
+    except FMICallException as exc:
+        assert exc.status == ERROR
+        assert [m for _, m in h.log[n:] if "refused" in m and "nothing was changed" in m]
+        assert h.get() == before
+        return
+    h.fmu.setFMUstate(state)
+    h.fmu.freeFMUstate(state)
+    assert all(map(math.isfinite, h.get()))
+    f = fmustate.decode(blob, "GGNavigator", _build_id(native[2]), NATIVE_SCHEMA)
+    if f["mode"] == "initialised":          # it runs on from its own time
+        h.set(INPUT_NAMES, [0.0] * 18)
+        assert h.step(f["t0"][0] + f["k"][0] * (f["h"] or (H,))[0]) in (OK, DISCARD)
+
+
+# --------------------------------------------------------------------------- systems, runs
+
+@pytest.fixture(scope="module")
+def system_dir(built_fmus, native, tmp_path_factory):
+    """The built FMUs, native ones included, with the system files written beside them."""
+    from ggins import systems
+    d = tmp_path_factory.mktemp("native_system")
+    for name in ("GGTruth.fmu", "GGNavigator.fmu"):
+        shutil.copy(built_fmus / name, d / name)
+    shutil.copytree(built_fmus / "native", d / "native")
+    systems.write_systems(d)
+    yield d
+    shutil.rmtree(d, ignore_errors=True)
+
+
+def test_systems_use_the_native_navigator_and_say_what_needs_python(system_dir):
+    from fmpy.ssp.ssd import read_ssd
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    osp = ET.parse(system_dir / "OspSystemStructure.xml").getroot()
+    sims = {s.get("name"): s.get("source") for s in osp.findall("o:Simulators/o:Simulator", ns)}
+    assert sims == {"truth": "GGTruth.fmu", "nav": "native/fmi2/GGNavigator.fmu"}
+    read_ssd(str(system_dir / "GGSystem.ssp"), validate=True)
+    with zipfile.ZipFile(system_dir / "GGSystem.ssp") as z:
+        inner = z.read("resources/GGNavigator.fmu")
+    assert inner == (system_dir / "native/fmi2/GGNavigator.fmu").read_bytes()
+    container = system_dir / "GGSystem.fmu"
+    with zipfile.ZipFile(container) as z:
+        names = z.namelist()
+        deps = z.read("documentation/externalDependencies.txt").decode()
+    assert "Container.zip" not in names and "documentation/index.html" in names
+    md = read_model_description(str(container))
+    assert md.coSimulation.needsExecutionTool
+    for text in (md.description, deps):
+        assert "for GGTruth" in text and "navigator inside is the native one" in text
+    assert validate_fmu(str(container)) == []
+
+
+def _master(fmu_dir, navigator, duration=10.0):
+    """The project master on the default scenario: nav outputs (n, 19), truth (n, 19)."""
+    from ggins import cosim, scenario
+    from ggins.results import read_results
+    sc = scenario.load().with_run(duration=duration, step=H, record_interval=H)
+    run = cosim.run(sc, fmu_dir / f"master_{navigator}", mode="fmu", fmu_dir=fmu_dir,
+                    navigator=navigator, progress=False)
+    assert run.complete
+    res = read_results(run.results_path)
+    assert res.meta["navigator"] == ("native/fmi2/GGNavigator.fmu" if navigator == "native"
+                                     else "GGNavigator.fmu")
+    return (np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES]),
+            np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES]))
+
+
+def test_ggins_run_gives_the_same_results_with_either_navigator(system_dir):
+    """The C repeats the Python's arithmetic, so the whole co-simulation is bit-identical."""
+    native_nav, truth_a = _master(system_dir, "native")
+    python_nav, truth_b = _master(system_dir, "python")
+    assert np.array_equal(truth_a, truth_b)
+    assert np.array_equal(native_nav, python_nav)
+    assert np.linalg.norm(native_nav[:, :3] - truth_a[:, :3], axis=1).max() < 1e-4   # metres
+
+
+def test_libcosim_runs_the_osp_system_with_the_native_navigator(system_dir):
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    log_output_level(CosimLogLevel.WARNING)
+    n = 1000
+    ex = CosimExecution.from_osp_config_file(str(system_dir))
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    assert ex.simulate_until(int(round(n * H * 1e9)))
+    idx = {s.name.decode(): s.index for s in ex.slave_infos()}
+    refs = {v.name.decode(): v.reference for v in ex.slave_variables(idx["nav"])}
+    got = obs.last_real_values(idx["nav"], [refs[name] for name in OUTPUT_NAMES])
+    nav, truth = _master(system_dir, "native", n * H)
+    assert np.array_equal(got, nav[-1])              # libcosim steps as the master does
+    assert np.linalg.norm(np.array(got[:3]) - truth[-1, :3]) < 1e-4
+
+
+def test_the_container_runs_with_the_native_navigator(system_dir):
+    res = simulate_fmu(str(system_dir / "GGSystem.fmu"), stop_time=2.0, output_interval=H,
+                       output=[f"nav.{n}" for n in ("r_x", "r_y", "r_z")]
+                       + [f"truth.{n}" for n in ("r_x", "r_y", "r_z")])
+    err = np.sqrt(sum((res[f"nav.{a}"] - res[f"truth.{a}"]) ** 2 for a in ("r_x", "r_y", "r_z")))
+    assert err.max() < 1e-4
+
+
+# --------------------------------------------------------------------------- the build
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_the_source_fmu_compiles_alone_with_the_same_results(native, unzipped, tmp_path, fmi):
+    """sources/ alone, compiled into a fresh library, gives the shipped FMU's results."""
+    fresh = tmp_path / "fmu"
+    with zipfile.ZipFile(native[fmi]) as z:
+        members = [m for m in z.namelist() if not m.startswith("binaries/")]
+        z.extractall(fresh, members)
+    binary = fresh / nativebuild.binary_path(fmi)
+    binary.parent.mkdir(parents=True)
+    if fmi == 2:
+        units = [f.get("name") for f in ET.parse(fresh / "modelDescription.xml").iter("File")]
+    else:
+        units = [f.get("name") for f in
+                 ET.parse(fresh / "sources/buildDescription.xml").iter("SourceFile")]
+    cbuild.compile_shared([fresh / "sources" / u for u in units], binary,
+                          include_dirs=[fresh / "sources"])
+    run = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=2.0)
+    if fmi == 2:                        # the FMI 2.0 host takes an FMU file
+        with zipfile.ZipFile(tmp_path / "fresh.fmu", "w") as z:
+            for p in sorted(fresh.rglob("*")):
+                z.write(p, p.relative_to(fresh).as_posix())
+    host = Host(tmp_path / "fresh.fmu", "fresh") if fmi == 2 else Host3(fresh, "fresh")
+    try:
+        host.init()
+        out = _drive(host, run.readings[:-1], H)
+    finally:
+        host.close()
+    assert np.array_equal(out, run.outputs)
+
+
+def test_without_a_compiler_the_python_fmus_still_build(monkeypatch, tmp_path, capsys):
+    """No compiler: one clear line, the Python FMUs and their reference files all the same."""
+    from ggins.cli import main
+    monkeypatch.setattr(cbuild, "find_cc", lambda: None)
+    assert main(["build", "--out", str(tmp_path), "--no-systems"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["ggins: native GGNavigator FMUs not built: no C compiler (cc) on PATH"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "GGNavigator.fmu", "GGNavigator_in.csv", "GGNavigator_ref.csv", "GGNavigator_ref.opt",
+        "GGTruth.fmu"]
+    assert fmubuild.navigator_fmu(tmp_path) == tmp_path / "GGNavigator.fmu"
+
+
+def test_native_builds_are_reproducible_and_staleness_is_seen(native, tmp_path):
+    defaults = fmubuild.navigator_defaults()
+    assert nativebuild.stale_native(native[2].parent.parent.parent, defaults) == []
+    docs = tmp_path / "docs"             # the same documentation as the built FMU's
+    with zipfile.ZipFile(native[2]) as z:
+        for m in z.namelist():
+            if m.startswith("documentation/"):
+                (docs / m).parent.mkdir(parents=True, exist_ok=True)
+                (docs / m).write_bytes(z.read(m))
+    again = nativebuild.build_native_fmu(2, tmp_path, defaults, docs / "documentation")
+    assert again.read_bytes() == native[2].read_bytes()              # byte for byte
+    assert nativebuild.stale_native(tmp_path, defaults) == [3]      # only FMI 2.0 is there
+    assert nativebuild.stale_native(tmp_path, {**defaults, "L": 0.2}) == [2, 3]
