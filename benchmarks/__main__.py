@@ -4,8 +4,12 @@ Measures, on this machine, in one run:
 
 * navigator step cost in-process [µs per 100 Hz sample], streaming;
 * truth generation cost [µs per sample], streamed from chunks and vectorised;
+* the native navigator's cost per step in the bare C host (tests/bare_host.c, no
+  Python in its process) and through fmpy, against the Python navigator in-process
+  and the Python FMU through fmpy, in CPU time, with the ratios (benchmarks.native);
 * the whole system through the FMUs with the project master (recording
-  included) [steps/s], and side by side the FMI floor: two trivial pythonfmu
+  included) [steps/s], with the native navigator when built and with the Python
+  one, and side by side the FMI floor: two trivial pythonfmu
   FMUs built here with the same 18 links, outputs and recorded row width,
   driven by a minimal fmpy loop; their ratio system/floor;
 * peak memory of master runs of 10 min and 1 h (child processes);
@@ -110,7 +114,9 @@ def ggins_run(duration: float, out_root) -> dict:
     peak = json.loads(report.read_text())["peak_rss_mib"]
     from ggins import scenario
     steps = scenario.load().with_run(duration=duration).n_steps     # the default scenario's
-    return {"command": "ggins " + " ".join(args), "duration_s": duration,
+    from ggins.fmubuild import navigator_fmu
+    nav = navigator_fmu(work / "fmu").relative_to(work / "fmu").as_posix()
+    return {"command": "ggins " + " ".join(args), "navigator": nav, "duration_s": duration,
             "steps": steps, "wall_s": wall, "peak_rss_mib": peak,
             "files": files, "exit_status": rc,
             "expect_failures": [ln for ln in err.splitlines() if ln.startswith("FAIL")]}
@@ -119,7 +125,7 @@ def ggins_run(duration: float, out_root) -> dict:
 def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None) -> dict:
     from ggins import scenario
 
-    from benchmarks import inprocess, system
+    from benchmarks import inprocess, native, system
     from benchmarks.floor import build_floor_fmus
 
     sz = _sizes(quick)
@@ -148,6 +154,13 @@ def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None
         doc["truth"] = sweep(lambda d, step, n: inprocess.truth_cost(sc, d, step, n))
         doc["system"] = sweep(lambda d, step, n: system.side_by_side(fmu_dir, floor, d, step,
                                                                      n, tmp))
+        doc["system_python_navigator"] = {"base": system.side_by_side(
+            fmu_dir, floor, base, h, rep, tmp, navigator="python")}
+        from ggins.fmubuild import navigator_fmu
+        if navigator_fmu(fmu_dir).parent == fmu_dir:
+            doc["native"] = {"skipped": "the native navigator is not built (no C compiler)"}
+        else:
+            doc["native"] = native.compare(fmu_dir, base, rep)
 
         if with_memory:
             doc["memory"] = memory(fmu_dir, sz["memory"], tmp)
@@ -178,10 +191,35 @@ def table(doc: dict) -> str:
           f"{t['base']['us_per_sample_vectorised']:>14.2f}",
           f"{'system via FMUs + master + recording [steps/s]':<52}"
           f"{b['system']['steps_per_s']:>14.0f}",
-          f"{'  = [us/step]':<52}{b['system']['us_per_step']:>14.1f}",
+          f"{'  = [us/step], navigator ' + b['system']['navigator']:<52}"
+          f"{b['system']['us_per_step']:>14.1f}",
           f"{'FMI floor, trivial FMUs, same run [steps/s]':<52}{b['floor']['steps_per_s']:>14.0f}",
           f"{'  = [us/step]':<52}{b['floor']['us_per_step']:>14.1f}",
           f"{'ratio system/floor (target >= 0.5)':<52}{b['ratio_system_over_floor']:>14.3f}"]
+    if "system_python_navigator" in doc:
+        p = doc["system_python_navigator"]["base"]
+        L += [f"{'system with the Python navigator [us/step]':<52}"
+              f"{p['system']['us_per_step']:>14.1f}",
+              f"{'  ratio system/floor, same floor runs as its own':<52}"
+              f"{p['ratio_system_over_floor']:>14.3f}"]
+    nat = doc.get("native", {})
+    if "skipped" in nat:
+        L += ["", f"native navigator: {nat['skipped']}"]
+    elif nat:
+        L += ["", f"navigator cost per 100 Hz step, CPU time, same run ({nat['duration_s']:g} s "
+                  "of the flight)",
+              f"{'native, bare C host (no Python) [us/step]':<52}"
+              f"{nat['native_bare_host']['us_cpu_per_step']:>14.3f}",
+              f"{'native FMU through fmpy [us/step]':<52}"
+              f"{nat['native_through_fmpy']['us_cpu_per_step']:>14.3f}",
+              f"{'Python navigator in-process [us/step]':<52}"
+              f"{nat['python_in_process']['us_cpu_per_step']:>14.3f}",
+              f"{'Python FMU through fmpy [us/step]':<52}"
+              f"{nat['python_fmu_through_fmpy']['us_cpu_per_step']:>14.3f}",
+              f"{'ratio Python in-process / native C host (target >= 30)':<52}"
+              f"{nat['ratio_python_over_native_bare_host']:>14.1f}",
+              f"{'ratio Python FMU / native FMU, both through fmpy':<52}"
+              f"{nat['ratio_python_fmu_over_native_fmu_through_fmpy']:>14.1f}"]
     for title, first, key, value in (
             ("growth with duration at 100 Hz [us per step]", "duration [s]", "by_duration",
              lambda a: a["duration_s"]),
@@ -204,9 +242,9 @@ def table(doc: dict) -> str:
                      f"{r['wall_s']:>10.1f}")
     if "ggins_run" in doc:
         g = doc["ggins_run"]
-        L += ["", f"ggins run end to end, {g['duration_s']:.0f} s at 100 Hz: "
-                  f"{g['wall_s']:.1f} s wall, peak RSS {g['peak_rss_mib']:.1f} MiB "
-                  f"({g['command']})"]
+        L += ["", f"ggins run end to end, {g['duration_s']:.0f} s at 100 Hz, navigator "
+                  f"{g['navigator']}: {g['wall_s']:.1f} s wall, peak RSS "
+                  f"{g['peak_rss_mib']:.1f} MiB ({g['command']})"]
     return "\n".join(L)
 
 

@@ -106,13 +106,17 @@ def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
     Returns {"steps", "wall_s", "steps_per_s", "us_per_step"}; wall time covers
     the stepping loop and the recording only (not instantiation).
     """
+    import shutil
+    import tempfile
+
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
     slaves, vrs = [], []
+    work = tempfile.mkdtemp(prefix="ggins-floor-")        # the extracted FMUs, removed below
     for path in (truth_fmu, nav_fmu):
         md = read_model_description(str(path))
-        unzip = extract(str(path))
+        unzip = extract(str(path), str(Path(work) / Path(path).stem))
         s = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
                       modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=Path(path).stem)
@@ -158,6 +162,7 @@ def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
     for s in slaves:
         s.terminate()
         s.freeInstance()
+    shutil.rmtree(work, ignore_errors=True)
     return {"steps": n_steps, "wall_s": wall, "steps_per_s": n_steps / wall,
             "us_per_step": 1e6 * wall / n_steps}
 

@@ -250,8 +250,8 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
     double out[GGNAV_NOUTPUTS], expected, fixed;
     if (!gg_allowed(g, fn, GG_STEPPING))
         return GG_ERROR;
-    gg_format_double(t, a, sizeof a);
     if (!(h > 0.0 && isfinite(h))) {
+        gg_format_double(t, a, sizeof a);
         gg_format_double(h, b, sizeof b);
         gg_log(g, GG_DISCARD, "%s(t=%s s): step size %s s must be positive and finite; "
                "step refused, state unchanged", fn, a, b);
@@ -262,6 +262,7 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
         h = fixed;          /* rounding in the host's step arithmetic: the fixed step */
     expected = gg_time(g);
     if (!(fabs(t - expected) <= 0.25 * h)) {
+        gg_format_double(t, a, sizeof a);
         gg_format_double(expected, b, sizeof b);
         gg_log(g, GG_DISCARD, "%s(t=%s s): the navigator is at t = %s s; a step was skipped "
                "or repeated without restoring the FMU state; step refused, state unchanged",
@@ -272,6 +273,7 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
     if (ggnav_step(&g->nav, g->in, h, why, sizeof why) != 0
         || !outputs_of(&g->nav, out, why, sizeof why)) {
         g->nav = saved;
+        gg_format_double(t, a, sizeof a);
         gg_log(g, GG_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, why);
         return GG_DISCARD;
     }

@@ -199,10 +199,10 @@ static fmi2Status step(fmi2Component c, const readings_t *r, long k, double scal
     return s;
 }
 
-static double now(void)
+static double now(clockid_t clock)
 {
     struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
+    clock_gettime(clock, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
 }
 
@@ -218,7 +218,7 @@ static int mode_run(const readings_t *r, const char *out_path)
 {
     env_t ea, eb;
     fmi2Component a = instantiate("a", &ea), b = instantiate("b", &eb);
-    double *out = malloc((size_t)r->n * (NOUT + 1) * sizeof *out), ob[NOUT], t0, wall;
+    double *out = malloc((size_t)r->n * (NOUT + 1) * sizeof *out), ob[NOUT], t0, c0, wall, cpu;
     long k;
     FILE *f;
     CHECK(a && b && out, "instantiation failed");
@@ -227,7 +227,8 @@ static int mode_run(const readings_t *r, const char *out_path)
     CHECK(initialise(a) && initialise(b), "initialisation failed");
     out[0] = r->t[0];
     CHECK(F.get_real(a, out_vr, NOUT, out + 1) == fmi2OK, "getReal at t0 failed");
-    t0 = now();
+    t0 = now(CLOCK_MONOTONIC);
+    c0 = now(CLOCK_PROCESS_CPUTIME_ID);
     for (k = 0; k + 1 < r->n; k++) {
         double *oa = out + (k + 1) * (NOUT + 1);
         oa[0] = r->t[k + 1];
@@ -238,9 +239,11 @@ static int mode_run(const readings_t *r, const char *out_path)
             break;
         }
     }
-    wall = now() - t0;
-    printf("bare_host: %ld steps of 2 instances in %.3f s: %.3f us per step per instance\n",
-           r->n - 1, wall, 1e6 * wall / (2.0 * (double)(r->n - 1)));
+    wall = now(CLOCK_MONOTONIC) - t0;
+    cpu = now(CLOCK_PROCESS_CPUTIME_ID) - c0;
+    printf("bare_host: %ld steps of 2 instances in %.6f s wall, %.6f s CPU: %.3f us CPU per "
+           "step per instance (setReal, doStep, getReal)\n", r->n - 1, wall, cpu,
+           1e6 * cpu / (2.0 * (double)(r->n - 1)));
     finish(a);
     finish(b);
     if (out_path) {

@@ -48,3 +48,19 @@ def test_quick_benchmark_writes_one_json_document_and_a_table(tmp_path):
     assert all(_positive(m["peak_rss_mib"]) for m in doc["memory"])
     g = doc["ggins_run"]
     assert {"results.csv", "errors.png"} <= set(g["files"]) and _positive(g["wall_s"])
+
+    # The native navigator against the Python one, in the same run (when it is built).
+    from ggins.cbuild import find_cc
+    nat = doc["native"]
+    if find_cc() is None:
+        assert "skipped" in nat
+        return
+    assert system["base"]["system"]["navigator"] == g["navigator"] == \
+        "native/fmi2/GGNavigator.fmu"
+    assert doc["system_python_navigator"]["base"]["system"]["navigator"] == "GGNavigator.fmu"
+    for part in ("native_bare_host", "native_through_fmpy", "python_in_process",
+                 "python_fmu_through_fmpy"):
+        assert _positive(nat[part]["us_cpu_per_step"]), part
+    assert nat["ratio_python_over_native_bare_host"] == \
+        nat["python_in_process"]["us_cpu_per_step"] / nat["native_bare_host"]["us_cpu_per_step"]
+    assert "ratio Python in-process / native C host" in p.stderr
