@@ -876,3 +876,24 @@ def test_native_builds_are_reproducible_and_staleness_is_seen(native, tmp_path):
     assert again.read_bytes() == native[2].read_bytes()              # byte for byte
     assert nativebuild.stale_native(tmp_path, defaults) == [3]      # only FMI 2.0 is there
     assert nativebuild.stale_native(tmp_path, {**defaults, "L": 0.2}) == [2, 3]
+
+
+def test_fmi3_discards_a_non_finite_input_and_a_changed_step(unzipped):
+    readings = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.1).readings
+    h = Host3(unzipped[3], "fmi3")
+    try:
+        h.init()
+        _drive(h, readings[:3], H)
+        before = h.get()
+        bad = list(readings[3])
+        bad[16] = math.inf
+        h.set(INPUT_NAMES, bad)
+        assert h.step(3 * H) == DISCARD
+        assert "a6_y=inf" in h.messages(DISCARD)[-1] and "t=0.03 s" in h.messages(DISCARD)[-1]
+        assert h.get() == before
+        h.set(INPUT_NAMES, readings[3])
+        assert h.step(3 * H, 2 * H) == DISCARD and "the step must stay" in h.messages()[-1]
+        assert h.step(3 * H) == OK
+        assert h.fmu.getFloat64([0]) == [4 * H]                    # time, value reference 0
+    finally:
+        h.close()
