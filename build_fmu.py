@@ -1,4 +1,7 @@
-"""Build GGNavigator.fmu and GGTruth.fmu: ``python build_fmu.py [--out DIR] [--no-systems]``.
+"""Build the FMUs: ``python build_fmu.py [--out DIR] [--no-systems]``.
+
+GGNavigator.fmu and GGTruth.fmu (pythonfmu), and with a C compiler the native
+navigators native/fmi2/GGNavigator.fmu and native/fmi3/GGNavigator.fmu.
 
 DIR defaults to build/fmu (git-ignored); the OSP, SSP and container descriptions of
 the default system are written beside the FMUs. The same as ``ggins build``.

@@ -1,7 +1,13 @@
-"""Build the two FMUs (GGNavigator, GGTruth); their shared runtime is ggins.fmuslave.
+"""Build the FMUs: GGNavigator and GGTruth (pythonfmu) and the native GGNavigators.
 
-Building (``build_fmus``; used by ``build_fmu.py``, ``ggins build`` and the tests)
-    Each FMU is a pythonfmu FMI 2.0 co-simulation FMU whose ``resources/`` hold
+``build_fmus`` (used by ``build_fmu.py``, ``ggins build`` and the tests) builds the two
+Python FMUs described below, the native FMI 2.0 and 3.0 navigators (ggins.nativebuild,
+when a C compiler is present), the reference files beside every navigator FMU and the
+documentation/ inside every FMU (ggins.fmudocs). ``navigator_fmu`` says which navigator
+a run uses; ``ensure_fmus`` rebuilds what is missing or stale.
+
+The Python FMUs (their shared runtime is ggins.fmuslave)
+    Each is a pythonfmu FMI 2.0 co-simulation FMU whose ``resources/`` hold
 
     - the slave script (``ggnavigator_slave.py`` / ``ggtruth_slave.py``: unique
       module names, so both FMUs load in one process);

@@ -222,9 +222,7 @@ logging on.</li>
 logged error (pythonfmu 0.7.0 cannot return an error status from
 <code>exitInitializationMode</code>); every later <code>doStep</code> is then
 discarded.</li>
-<li><b>A non-finite input</b>: <code>doStep</code> returns Discard, the state is
-unchanged, and the log names the input and the time.</li>
-<li>Every exception in the slave is logged with its message. Messages appear only
+{inputs}<li>Every exception in the slave is logged with its message. Messages appear only
 when the host enables logging.</li>
 <li>Reset, several instances and get/set/serialize FMU state (the whole internal
 state, bit-identical continuation) are supported.</li>
@@ -308,7 +306,10 @@ def index_html(model_id: str, kind: str, defaults=None, fmi: int = 2,
                  "the true state at <i>t</i>, valid from Initialization Mode on. The "
                  "communication step must equal <code>dt</code>; another is refused with "
                  "Discard.</p>")
-    parts.append(_FAILURES[kind])
+    parts.append(_FAILURES[kind].format(inputs=(
+        "<li><b>A non-finite input</b>: <code>doStep</code> returns Discard, the state is "
+        "unchanged, and the log names the input and the time.</li>\n") if is_nav else "")
+        if kind == "python" else _FAILURES[kind])
     parts.append("</body></html>\n")
     return "\n".join(parts)
 

@@ -289,7 +289,7 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         *terminateSimulation = fmi3False;
     if (earlyReturn)
         *earlyReturn = fmi3False;
-    if (lastSuccessfulTime && (g->mode & (GG_STEPPING | GG_TERMINATED)))
+    if (lastSuccessfulTime)
         *lastSuccessfulTime = gg_time(g);
     return (fmi3Status)status;
 }

@@ -370,9 +370,9 @@ def test_bare_host_survives_any_serialized_state(bare_host, native, tmp_path):
 
 # --------------------------------------------------------------- FMI through fmpy, both
 
-class Host3:
-    """One native FMI 3.0 instance through fmpy's FMU3Slave, its log captured: the
-    same methods as the FMI 2.0 Host (set/get by FMI 2.0 name, step -> status)."""
+class Host3(Host):
+    """One native FMI 3.0 instance through fmpy's FMU3Slave, its log captured: the FMI
+    2.0 Host's methods (set/get by FMI 2.0 name, step -> status, close)."""
 
     def __init__(self, folder, name="nav3"):
         from fmpy.fmi3 import FMU3Slave
@@ -386,9 +386,6 @@ class Host3:
 
     def _logger(self, env, status, category, message):
         self.log.append((status, message.decode("utf-8", "replace")))
-
-    def messages(self, min_status=0):
-        return [m for s, m in self.log if s >= min_status]
 
     def init(self, start=0.0, **params):
         self.fmu.enterInitializationMode(startTime=start)
@@ -405,20 +402,6 @@ class Host3:
         outs = [g for g in self.groups.values() if g.causality == "output"]
         return self.fmu.getFloat64([self.var[g.name].valueReference for g in outs],
                                    len(OUTPUT_NAMES))
-
-    def step(self, t, h=H):
-        try:
-            self.fmu.doStep(t, h)
-            return OK
-        except FMICallException as exc:
-            return exc.status
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        except FMICallException:
-            pass
-        self.fmu.freeInstance()
 
 
 def make_host(fmi, native, unzipped, name="inst"):
