@@ -545,9 +545,10 @@ def markdown_table(model: Model, defaults=None, fmi3: bool = True) -> str:
 def html_table(model: Model, defaults=None, fmi3: bool = False) -> str:
     """An HTML table of every variable of ``model`` (documentation/index.html)."""
     e = html.escape
-    out = ["<table>", "<tr><th>" + ("FMI 3.0 variable</th><th>" if fmi3 else "")
-           + "variable</th><th>value reference</th><th>causality</th><th>unit</th>"
-             "<th>start</th><th>description</th></tr>"]
+    head = ("FMI 3.0 variable (value reference)</th><th>element (FMI 2.0 name)</th>"
+            "<th>FMI 2.0 value reference" if fmi3 else "variable</th><th>value reference")
+    out = ["<table>", f"<tr><th>{head}</th><th>causality</th><th>unit</th><th>start</th>"
+                      "<th>description</th></tr>"]
     vr3 = fmi3_value_references(model)
     for s in model.scalars(defaults):
         g = s.group

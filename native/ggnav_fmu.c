@@ -88,9 +88,23 @@ int gg_allowed(gg_instance *g, const char *fn, int mask)
     return 0;
 }
 
-/* The navigator from the parameters (Navigator.__init__): 0, or nonzero and why. */
+/* The navigator from the parameters (Navigator.__init__): 0, or nonzero and why.
+ * Non-finite parameters are named as the FMU names them (r0_x, not the core's r0_e). */
 static int build(const gg_instance *g, ggnav_state *nav, char *why, size_t n)
 {
+    char v[32];
+    size_t pos = 0;
+    int i;
+    for (i = 0; i < GGNAV_NPARAMETERS; i++) {
+        if (!isfinite(g->par[i]) && pos < n) {
+            gg_format_double(g->par[i], v, sizeof v);
+            pos += (size_t)snprintf(why + pos, n - pos, "%s%s = %s", pos ? ", "
+                                    : "parameters not finite: ",
+                                    ggnav_scalar_name[GGNAV_FIRST_PARAMETER + i], v);
+        }
+    }
+    if (pos)
+        return 1;
     return ggnav_init(nav, *PAR(g, L), *PAR(g, omega_e), PAR(g, r0_x), PAR(g, v0_x),
                       PAR(g, g0_x), PAR(g, w0_x), PAR(g, q0_w), why, n);
 }

@@ -485,8 +485,8 @@ def test_tumbling_body_120_s_through_the_fmu_equals_the_python_navigator(native)
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("params, words", [
     ({"L": 0.0}, ["baseline L must be positive"]), ({"L": -0.1}, ["L"]),
-    ({"q0_w": 2.0}, ["unit quaternion"]), ({"r0_x": math.nan}, ["r0_e", "finite"]),
-    ({"v0_y": math.inf}, ["v0_e"]), ({"omega_e": math.nan}, ["omega_e"]),
+    ({"q0_w": 2.0}, ["unit quaternion"]), ({"r0_x": math.nan}, ["not finite: r0_x = nan"]),
+    ({"v0_y": math.inf}, ["v0_y = inf"]), ({"omega_e": math.nan}, ["omega_e = nan"]),
 ])
 def test_invalid_parameters_make_exit_initialization_return_error(native, unzipped, fmi,
                                                                   params, words):
