@@ -880,3 +880,24 @@ def test_fmi3_discards_a_non_finite_input_and_a_changed_step(unzipped):
         assert h.fmu.getFloat64([0]) == [4 * H]                    # time, value reference 0
     finally:
         h.close()
+
+
+def test_ggins_run_chooses_the_navigator(built_fmus, native, tmp_path, monkeypatch, capsys):
+    from ggins.cli import main
+    from ggins.results import read_results
+    d = tmp_path / "fmus"
+    d.mkdir()
+    for name in ("GGTruth.fmu", "GGNavigator.fmu"):
+        shutil.copy(built_fmus / name, d / name)
+    args = ["run", "--duration", "0.2", "--fmu-dir", str(d), "--no-plot", "--no-progress"]
+    monkeypatch.setattr(cbuild, "find_cc", lambda: None)     # no compiler: no native one
+    assert main([*args, "--navigator", "native", "--out", str(tmp_path / "a")]) == 2
+    assert "no native navigator" in capsys.readouterr().err
+    assert main([*args, "--out", str(tmp_path / "b")]) == 0              # default: Python
+    assert "(fmu, python navigator)" in capsys.readouterr().err
+    shutil.copytree(built_fmus / "native", d / "native")
+    assert main([*args, "--out", str(tmp_path / "c")]) == 0              # default: native
+    assert "(fmu, native navigator)" in capsys.readouterr().err
+    b, c = (read_results(tmp_path / x / "results.csv") for x in "bc")
+    assert c.meta["navigator"] == "native/fmi2/GGNavigator.fmu"
+    assert np.array_equal(b.data, c.data)
