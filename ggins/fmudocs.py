@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .variables import MODELS, NAVIGATOR, html_table
+from .variables import MODELS, NAVIGATOR, TRUTH, html_table
 
 #: Length of the reference run [s]: 1001 rows of 18 readings, about 0.4 MB of CSV.
 REFERENCE_DURATION = 10.0
@@ -272,7 +272,7 @@ def index_html(model_id: str, kind: str, defaults=None, fmi: int = 2,
                run: ReferenceRun | None = None) -> str:
     """documentation/index.html of an FMU: ``kind`` is "native" or "python"."""
     e = html.escape
-    model = MODELS[model_id]
+    model = MODELS.get(model_id)          # None: a model without a variable table
     is_nav = model is NAVIGATOR
     parts = [f"<!DOCTYPE html>\n<html><head><meta charset='utf-8'><title>{model_id}</title>"
              "<style>body{font-family:sans-serif;max-width:60em;margin:auto}"
@@ -280,7 +280,7 @@ def index_html(model_id: str, kind: str, defaults=None, fmi: int = 2,
              "td,th{border:1px solid #ccc;padding:2px 6px;text-align:left}</style>"
              "</head><body>",
              f"<h1>{model_id} (FMI {fmi}.0 co-simulation, ggins {e(__version__)})</h1>",
-             f"<p>{e(model.description)}.</p>",
+             f"<p>{e(model.description)}.</p>" if model else "",
              f"<p>This is {e(_KIND[kind])}. Equation numbers are those of the paper: Tsai "
              "Tijing (1998), a strapdown inertial navigation system on a canonical gravity "
              "gradiometer. Frames: ECEF (E) and body (B) axes; SI units; quaternions unit, "
@@ -300,12 +300,16 @@ def index_html(model_id: str, kind: str, defaults=None, fmi: int = 2,
         parts.append("<p>Parameter defaults are the default scenario's true state at "
                      "t = 0, so GGTruth and GGNavigator with default parameters form a "
                      "consistent system.</p>")
-    parts.append(html_table(model, defaults, fmi3=(fmi == 3)))
-    parts.append(_SEMANTICS if is_nav else
-                 "<h2>Semantics</h2><p>The outputs at <i>t</i> are the readings (eq. 6) and "
-                 "the true state at <i>t</i>, valid from Initialization Mode on. The "
-                 "communication step must equal <code>dt</code>; another is refused with "
-                 "Discard.</p>")
+    parts.append(html_table(model, defaults, fmi3=(fmi == 3)) if model else
+                 "<p>The variables, their units and descriptions are in "
+                 "<code>modelDescription.xml</code>.</p>")
+    if is_nav:
+        parts.append(_SEMANTICS)
+    elif model is TRUTH:
+        parts.append("<h2>Semantics</h2><p>The outputs at <i>t</i> are the readings (eq. 6) "
+                     "and the true state at <i>t</i>, valid from Initialization Mode on. The "
+                     "communication step must equal <code>dt</code>; another is refused with "
+                     "Discard.</p>")
     parts.append(_FAILURES[kind].format(inputs=(
         "<li><b>A non-finite input</b>: <code>doStep</code> returns Discard, the state is "
         "unchanged, and the log names the input and the time.</li>\n") if is_nav else "")

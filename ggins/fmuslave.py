@@ -34,7 +34,7 @@ from pythonfmu.enums import Fmi2Status
 from . import fmustate
 from .fmubuild import DEFAULT_EXPERIMENT, imported_build_id
 from .fmustate import Field, StateFormatError, counts
-from .variables import unit_definitions
+from .variables import TRUTH, unit_definitions
 
 #: Lifecycle modes a state may hold ("exiting" is transient inside one call).
 MODES = ("instantiated", "initialising", "initialised", "refused", "terminated")
@@ -87,6 +87,12 @@ def all_finite(values) -> bool:
     if s - s == 0.0:
         return True
     return all(math.isfinite(x) for x in values)
+
+
+def reading_description(name: str) -> str:
+    """Description of accelerometer channel ``a<i>_<axis>`` (the variable table's)."""
+    g = TRUTH.group("a")
+    return g.descriptions[g.elements.index(name)]
 
 
 def table_specs(model, defaults=None) -> list:

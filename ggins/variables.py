@@ -38,6 +38,10 @@ UNITS = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},
+    "deg": {"rad": 1, "factor": 0.017453292519943295},   # pi/180
+    "kg": {"kg": 1},
+    "m3/s2": {"m": 3, "s": -2},
     "1": {},
     # root PSD of acceleration noise, m/s²/√Hz = m·s^-1.5: not integer exponents,
     # so no BaseUnit is given.
