@@ -1,7 +1,7 @@
 """GGNavigator: the gyro-free navigator as an FMI 2.0 co-simulation slave (pythonfmu).
 
 The slave only moves values in and out of :class:`ggins.navigator.Navigator`
-(the seed's ideal algorithm, Tsai 1998, eqs. 10-14); the physics lives there.
+(the paper's ideal algorithm, Tsai 1998, eqs. 10-14); the physics lives there.
 
 Variables, in value-reference order
     parameters (fixed): ``L`` [m] baseline, ``omega_e`` [rad/s] Earth rate,

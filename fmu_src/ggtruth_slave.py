@@ -1,7 +1,7 @@
 """GGTruth: trajectory, gravity field and gradiometer as an FMI 2.0 co-simulation slave.
 
 The slave only moves values out of :class:`ggins.truth.TruthStream` (readings by
-seed eq. 6 at every sensor's own position, Tsai 1998); the physics lives in ggins.
+the paper's eq. 6 at every sensor's own position, Tsai 1998); the physics lives in ggins.
 
 Parameters (fixed; set before the end of initialisation)
     ``scenario`` (String, default "flight"): a shipped scenario name (the copy
