@@ -51,10 +51,8 @@ from ggins.channels import EXPECT_CHANNEL
 from ggins.results import STARTUP_REPORTS, ResultsWriter, Summary, write_sidecar
 from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
-
-#: The navigator's initial-state parameter names, in OUTPUT_NAMES order (r, v, g, w, q).
-NAV_INIT_NAMES = tuple(f"{p}0_{ax}" for p in "rvgw" for ax in "xyz") \
-    + ("q0_w", "q0_x", "q0_y", "q0_z")
+from ggins.fmubuild import navigator_fmu
+from ggins.variables import NAV_INIT_NAMES  # initial-state parameters, OUTPUT_NAMES order
 
 
 class CosimError(RuntimeError):
@@ -103,6 +101,7 @@ class RunResult:
     results_path: Path            # the complete file, or the .partial one
     summary: Summary
     wall_time: float              # [s]
+    navigator: str = "in-process"  # or the navigator FMU's path in the FMU folder
 
     @property
     def status(self) -> str:
@@ -157,7 +156,8 @@ class RunResult:
             self.results_path, self.summary,
             scenario={"name": sc.name, "description": sc.description, "source": sc.source,
                       "text": sc.text},
-            settings={"mode": self.mode, "duration": sc.duration, "step": sc.step,
+            settings={"mode": self.mode, "navigator": self.navigator,
+                      "duration": sc.duration, "step": sc.step,
                       "record_interval": sc.record_interval, "record_every": sc.record_every,
                       "steps": sc.n_steps, "overrides": sc.overrides,
                       "written": dataclasses.asdict(sc.written),
@@ -497,12 +497,14 @@ def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
 
 
 def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
-        fmu_dir: str | Path | None = None, results_name: str = "results.csv",
+        fmu_dir: str | Path | None = None, navigator: str | None = None, results_name: str = "results.csv",
         progress: bool | None = None, callback: Callable[[int, float], None] | None = None,
         chunk: int = 2048, truth_chunk: int = 1000) -> RunResult:
     """Co-simulate a scenario and stream its results into ``out/results_name``.
 
     mode : "fmu" (GGTruth.fmu + GGNavigator.fmu from ``fmu_dir``) or "in-process".
+    navigator : with mode="fmu", "native" (native/fmi2/GGNavigator.fmu), "python"
+        (the pythonfmu GGNavigator.fmu) or None: the native one when it is built.
     out : results folder (a temporary one when None).
     progress : tqdm bar on stderr; None = only on a terminal and for long runs.
     chunk : rows buffered by the results writer; truth_chunk : samples the
@@ -534,13 +536,14 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
         _, x0 = truth.read()
         init = initial_nav_parameters(x0, scenario.initial_errors)
         if mode == "fmu":
-            nav = _fmu_nav(fmu_dir / "GGNavigator.fmu", scenario, init, truth)
+            nav = _fmu_nav(navigator_fmu(fmu_dir, navigator), scenario, init, truth)
         else:
             try:
                 nav = _InProcessNav(scenario, init)
             except ValueError as exc:
                 raise CosimError(f"navigator refused its initial state: {exc}") from None
 
+        nav_used = nav.path.relative_to(fmu_dir).as_posix() if mode == "fmu" else "in-process"
         writer = ResultsWriter(out / results_name, h, scenario.record_every, chunk)
         if progress is None:
             progress = sys.stderr.isatty() and n_steps >= 20000
@@ -563,18 +566,19 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
             where = f"after {taken} of {n_steps} steps" if taken >= 0 else "during a step"
             summary = writer.abort("interrupted", f"stopped by the user (Ctrl-C) {where}")
             result = RunResult(scenario, mode, writer.partial_path, summary,
-                               time.time() - started)
+                               time.time() - started, nav_used)
         else:
             summary = writer.finish()
-            result = RunResult(scenario, mode, writer.path, summary, time.time() - started)
+            result = RunResult(scenario, mode, writer.path, summary, time.time() - started,
+                               nav_used)
         result.write_sidecar(started=started, fmu_dir=fmu_dir)
         return result
     except BaseException as exc:
         if writer is not None and not writer.closed:
             summary = writer.abort("failed", str(exc) if isinstance(exc, CosimError)
                                    else f"{type(exc).__name__}: {exc}")
-            RunResult(scenario, mode, writer.partial_path, summary,
-                      time.time() - started).write_sidecar(started=started, fmu_dir=fmu_dir)
+            RunResult(scenario, mode, writer.partial_path, summary, time.time() - started,
+                      nav_used).write_sidecar(started=started, fmu_dir=fmu_dir)
         raise
     finally:
         for part in (nav, truth):

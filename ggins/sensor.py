@@ -58,7 +58,7 @@ class InputError(ValueError):
 
 
 class Parameter(NamedTuple):
-    """One Real parameter of GGSensor: name, default, unit (ggins.fmubuild.UNITS), description."""
+    """One Real parameter of GGSensor: name, default, unit (ggins.variables.UNITS), description."""
     name: str
     default: float
     unit: str
