@@ -246,16 +246,14 @@ def plot_reference_errors(run: ReferenceRun, png_path: str | Path) -> Path:
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
 
-    from .results import ERROR_NORMS, error_channels
+    from .channels import INDEX, QUANTITIES, error_channels
 
     err = error_channels(run.truth, run.outputs)
     fig, ax = plt.subplots(figsize=(6.0, 3.2))
-    labels = {"err_r": "position", "err_v": "velocity", "err_g": "gravity",
-              "err_att": "attitude", "err_w": "rate"}
-    for i, (ch, unit) in enumerate(ERROR_NORMS.items()):
-        e = err[1:, i]
+    for q, (what, unit) in QUANTITIES.items():     # the norms: position … rate
+        e = err[1:, INDEX[f"err_{q}"]]
         ax.semilogy(run.t[1:], np.where(e > 0, e, np.nan), lw=1.0,   # exact zeros left out
-                    label=f"{labels[ch]} [{unit}]")
+                    label=f"{what} [{unit}]")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|navigated − true|")
     ax.set_title(f"reference run: {run.scenario}, h = {run.step!r} s", fontsize=9)

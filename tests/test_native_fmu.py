@@ -759,8 +759,8 @@ def _master(fmu_dir, navigator, duration=10.0):
                     navigator=navigator, progress=False)
     assert run.complete
     res = read_results(run.results_path)
-    assert res.meta["navigator"] == ("native/fmi2/GGNavigator.fmu" if navigator == "native"
-                                     else "GGNavigator.fmu")
+    assert res.info["settings"]["navigator"] == (
+        "native/fmi2/GGNavigator.fmu" if navigator == "native" else "GGNavigator.fmu")
     return (np.column_stack([res[f"nav_{n}"] for n in OUTPUT_NAMES]),
             np.column_stack([res[f"truth_{n}"] for n in OUTPUT_NAMES]))
 
@@ -842,7 +842,7 @@ def test_without_a_compiler_the_python_fmus_still_build(monkeypatch, tmp_path, c
     assert err == ["ggins: native GGNavigator FMUs not built: no C compiler (cc) on PATH"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "GGNavigator.fmu", "GGNavigator_in.csv", "GGNavigator_ref.csv", "GGNavigator_ref.opt",
-        "GGTruth.fmu"]
+        "GGSensor.fmu", "GGTruth.fmu"]
     assert fmubuild.navigator_fmu(tmp_path) == tmp_path / "GGNavigator.fmu"
 
 
@@ -899,5 +899,5 @@ def test_ggins_run_chooses_the_navigator(built_fmus, native, tmp_path, monkeypat
     assert main([*args, "--out", str(tmp_path / "c")]) == 0              # default: native
     assert "(fmu, native navigator)" in capsys.readouterr().err
     b, c = (read_results(tmp_path / x / "results.csv") for x in "bc")
-    assert c.meta["navigator"] == "native/fmi2/GGNavigator.fmu"
+    assert c.info["settings"]["navigator"] == "native/fmi2/GGNavigator.fmu"
     assert np.array_equal(b.data, c.data)

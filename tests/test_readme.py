@@ -78,6 +78,7 @@ def _run_blocks(commands, cwd: Path, bin_dir: Path, timeout: float):
 def test_the_readme_runs_quickly(tmp_path):
     import ggins
     assert Path(ggins.__file__).resolve().is_relative_to(ROOT)     # pip install -e . holds
+    (tmp_path / "tests").symlink_to(ROOT / "tests")   # the bare-host example runs in a checkout
     _run_blocks(_commands(shorten=True), tmp_path, Path(sys.executable).parent, 600)
     assert (tmp_path / "runs" / "flight" / "results.json").is_file()
     assert (tmp_path / "build" / "fmu" / "GGSystem.fmu").is_file()
