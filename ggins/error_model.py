@@ -31,6 +31,10 @@ from .navigator import DECODED_SIZE, STATE_SIZE, Navigator
 DR, DV, DG, PHI, DW = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
 BF, BS, BA = slice(15, 18), slice(18, 24), slice(24, 27)
 N_NAV, N = 15, 27
+#: The aided filter's state (ggins.aided) is this error state followed by the states
+#: of aiding sensors: BH, the barometer's bias [m] (baro reads h_true + b + noise).
+BH = slice(27, 28)
+N_FILTER = 28
 # The navigator's 16 coordinates: w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3).
 _W, _Q, _R, _V, _G = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16)
 # The decoded sample: f_O (3), S (6), ω̇ (3).
@@ -93,6 +97,14 @@ def _skew(v):
 def decoding_matrix(nav: Navigator):
     """D (12, 18): the navigator's decoding u = D a (eqs. 7-9 are linear)."""
     return np.array([nav._decode(list(e)) for e in np.eye(18)]).T
+
+
+def bias_to_readings(nav: Navigator):
+    """D⁺ (18, 12): the reading offsets of least norm that decode to a given offset of
+    the decoded sample (D D⁺ = I), so a filter can take an estimated decoded-sample
+    bias out of the readings before the navigator sees them."""
+    D = decoding_matrix(nav)
+    return D.T @ np.linalg.inv(D @ D.T)
 
 
 def noise_intensity(nav: Navigator, psd):

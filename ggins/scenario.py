@@ -141,6 +141,7 @@ class Scenario:
     record_interval: float
     initial_errors: InitialErrors
     expect: Expect
+    aiding: Any = None   # ggins.aiding.Aiding of an [aiding] section, else None
 
     @property
     def omega_e(self) -> float:
@@ -240,6 +241,8 @@ def _convert(value: Any, tp: Any, path: str, ctx: _Ctx) -> Any:
     if tp is Any or tp is object:
         return value
     if origin in (typing.Union, types.UnionType):
+        if len([a for a in args if a is not type(None)]) == 1:   # X | None: X's own message
+            return _convert(value, next(a for a in args if a is not type(None)), path, ctx)
         last: ScenarioError | None = None
         for a in args:
             if a is type(None):
@@ -406,7 +409,7 @@ def earth_models() -> dict[str, type]:
 # Loading.
 # --------------------------------------------------------------------------- #
 
-_TOP_TABLES = ("trajectory", "earth", "gradiometer", "initial_errors", "expect")
+_TOP_TABLES = ("trajectory", "earth", "gradiometer", "initial_errors", "expect", "aiding")
 
 
 def description_of(text: str) -> str:
@@ -480,13 +483,17 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
         raise ctx.error("expect.after", f"expected a time in [0, duration = {run.duration}) s, "
                         f"got {expect.after}")
 
+    from ggins.aiding import Aiding
+    aiding = _build(Aiding, _table(doc, "aiding", ctx, False), "aiding", ctx) \
+        if "aiding" in doc else None
+
     if name is None:
         name = Path(source).stem if source and not source.startswith("<") else "scenario"
     return Scenario(name=name, description=description_of(text), source=source, text=text,
                     trajectory=trajectory, field=field, gradiometer=grad,
                     duration=run.duration, step=run.step,
                     record_interval=run.record_interval,
-                    initial_errors=initial, expect=expect)
+                    initial_errors=initial, expect=expect, aiding=aiding)
 
 
 def shipped_dir() -> Path:

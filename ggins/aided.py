@@ -1,0 +1,252 @@
+"""The aided gyro-free navigator: the paper's free-inertial navigator (Tsai 1998) in
+closed loop with an error-state Kalman filter on baro, GNSS and star-tracker aiding.
+
+It only orchestrates:
+
+- ``ggins.navigator.Navigator`` integrates the paper's equations from the readings;
+- ``ggins.error_model`` linearises it (F, B) and discretises (Φ, Q_d);
+- ``ggins.measurements`` gives each aiding's residual y = h(x) − z, H and R;
+- ``ggins.kalman`` predicts, updates (Joseph form) and gates (χ², GATE_PROBABILITY).
+
+Filter state (``ggins.error_model``): δr, δv, δg, φ, δω, the decoded-sample biases
+(f_O, S, ω̇) and the baro bias, navigated minus true. The covariance is propagated with
+F held over ``FilterSettings.interval`` (0.1 s by default: the baro's rate, and short
+against the fastest change of F, the 7 s attitude wobble of the flight, and against
+the 570 s e-folding of the vertical channel), and to any step where a measurement
+arrives. After the updates of a step the estimate is fed back (closed loop):
+
+- navigation errors through ``Navigator.correct(−T ê)``, which keeps the multistep
+  history consistent;
+- decoded-sample biases by taking D⁺ b̂ out of every later reading (D: the decoding),
+  so the navigator itself is untouched;
+- the baro bias stays in the filter (a Gauss–Markov state is not reset).
+
+Measurements before the navigator's multistep has started (its first ORDER − 1
+samples, 0.05 s at 100 Hz) are not used: the start-up cannot take a correction.
+With no valid aiding nothing is ever fed back and the readings go in unchanged, so
+the navigator's outputs are GGNavigator's bit for bit.
+"""
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from . import error_model as em
+from . import kalman
+from .aiding import NO_AIDING, Aiding, AidingSample
+from .measurements import BaroAltitude, GnssPosition, GnssVelocity, StarTracker
+from .navigator import ORDER, Navigator
+
+_LOG = logging.getLogger(__name__)
+_Q = slice(3, 7)                      # the quaternion among the navigator's coordinates
+_FEEDBACK = slice(0, em.N)            # states reset into the navigator after each update
+
+
+def ned_axes(lat, lon):
+    """C_ne (3, 3): the local-level north, east, down unit vectors on ECEF axes, as
+    columns, at geodetic lat, lon [rad] (so a_ned = C_neᵀ a_e)."""
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    return np.array([[-sl * co, -so, -cl * co],
+                     [-sl * so, co, -cl * so],
+                     [cl, 0.0, -sl]])
+
+
+def initial_covariance(nav: Navigator, aiding: Aiding) -> np.ndarray:
+    """P0 (N_FILTER, N_FILTER) from the FilterSettings: independent axes for the
+    navigation errors, σ_b² D Dᵀ for the decoded-sample bias of independent reading
+    biases of σ_b, and the baro bias's steady-state σ²."""
+    f = aiding.filter
+    P = np.zeros((em.N_FILTER, em.N_FILTER))
+    for s, sigma in ((em.DR, f.sigma_r), (em.DV, f.sigma_v), (em.DG, f.sigma_g),
+                     (em.PHI, f.sigma_att), (em.DW, f.sigma_w)):
+        P[s, s] = np.eye(3) * sigma**2
+    D = em.decoding_matrix(nav)
+    P[em.N_NAV:em.N, em.N_NAV:em.N] = f.bias_sigma**2 * (D @ D.T)
+    if aiding.baro is not None:
+        P[em.BH, em.BH] = aiding.baro.bias_sigma**2
+    return P
+
+
+class AidedNavigator:
+    """A Navigator in closed loop with the error-state filter.
+
+    nav: the Navigator, at its start (k = 0). aiding: the Aiding section (its sensors
+    set which measurements are modelled; its ``filter`` the filter). noise_psd
+    [m/s²/√Hz], resolution [m/s²]: the readings' white noise and quantisation, used
+    when the FilterSettings leave them None. P0: initial covariance (default
+    ``initial_covariance``). log: called with a message for every refused measurement
+    (default: a warning on the ``ggins.aided`` logger).
+    """
+
+    def __init__(self, nav: Navigator, aiding: Aiding, noise_psd=0.0, resolution=0.0,
+                 P0=None, log=None):
+        if nav.t != 0.0:
+            raise ValueError("AidedNavigator: the navigator must be at its start")
+        self.nav, self.aiding = nav, aiding
+        f = aiding.filter
+        psd = f.noise_psd if f.noise_psd is not None else noise_psd
+        self._resolution = f.resolution if f.resolution is not None else resolution
+        self._psd = float(psd)
+        self._D = em.decoding_matrix(nav)
+        self._Dplus = em.bias_to_readings(nav)
+        self._log = log or (lambda msg: _LOG.warning(msg))
+        self.measurements = {}
+        if aiding.baro:
+            self.measurements["baro"] = BaroAltitude(aiding.baro.sigma)
+        if aiding.gnss:
+            self.measurements["gnss_r"] = GnssPosition(aiding.gnss.sigma_r)
+            self.measurements["gnss_v"] = GnssVelocity(aiding.gnss.sigma_v)
+        if aiding.star_tracker:
+            self.measurements["star_tracker"] = StarTracker(aiding.star_tracker.sigma)
+        self._P0 = initial_covariance(nav, aiding) if P0 is None else np.array(P0, float)
+        if self._P0.shape != (em.N_FILTER, em.N_FILTER):
+            raise ValueError(f"AidedNavigator: P0 must be {em.N_FILTER} × {em.N_FILTER}")
+        self.reset()
+
+    def reset(self):
+        """Back to the start, exactly (the navigator too)."""
+        self.nav.reset()
+        self.P = self._P0.copy()
+        self.e = np.zeros(em.N_FILTER)       # estimate of the filter state
+        self.bias = np.zeros(em.N - em.N_NAV)  # decoded-sample bias taken out so far
+        self._offset = None                  # −D⁺ bias (18,) added to the readings
+        self._F = self._B = None             # linearisation held since step _k_lin
+        self._k_lin = self._k_P = 0          # steps of the linearisation and of P
+        self._every = None                   # steps per filter interval
+        self._cache = None                   # (Δ steps, Φ, Q_d) for the held F
+        self.counts = {n: [0, 0] for n in self.measurements}  # accepted, refused
+        self.innovations = []                # (k, name, NIS, accepted), when recording
+        self.record = False
+
+    # ------------------------------------------------------------------ step
+    def step(self, readings, h, aiding: AidingSample = NO_AIDING):
+        """Use the aiding sample of the current time, then consume the 18 readings [m/s²]
+        of the current time and advance by h [s] (Navigator.step's semantics).
+
+        A refused or unusable measurement is logged and changes nothing. Raises
+        ValueError, changing nothing, where Navigator.step would.
+        """
+        nav = self.nav
+        k = nav.get_state().k
+        if self._every is None:
+            self._every = max(1, int(round(self.aiding.filter.interval / h)))
+        due = self._F is not None and k - self._k_lin >= self._every
+        found = self._measurements(aiding, k, h) if aiding is not NO_AIDING else []
+        if due or found:
+            self._propagate(k, h)
+        if found:
+            self._update(found, k, h)
+        a = readings if self._offset is None else [r + o for r, o in zip(readings, self._offset)]
+        if self._F is None or due:
+            self._linearise(a, k)
+        nav.step(a, h)
+
+    def _measurements(self, s: AidingSample, k, h):
+        """[(name, z)] of the valid, usable measurements of sample s at step k."""
+        wanted = []
+        if s.baro_valid:
+            wanted.append(("baro", (s.baro_h,)))
+        if s.gnss_valid:
+            wanted += [("gnss_r", s.gnss_r), ("gnss_v", s.gnss_v)]
+        if s.st_valid:
+            wanted.append(("star_tracker", s.st_q))
+        found = []
+        for name, z in wanted:
+            m = self.measurements.get(name)
+            if m is None:
+                continue                       # a sensor the filter does not model
+            problem = m.check(z)
+            if problem is None and self.nav.get_state().k < ORDER:
+                continue                       # the start-up cannot take a correction
+            if problem is not None:
+                self._refuse(name, k, h, problem)
+            else:
+                found.append((name, z))
+        return found
+
+    def _refuse(self, name, k, h, why):
+        self.counts[name][1] += 1
+        self._log(f"aided navigator: t = {k * h!r} s: {name} measurement refused: {why}; "
+                  "state unchanged")
+
+    def _linearise(self, readings, k):
+        x = self.nav.get_state().report
+        u = self._D @ np.asarray(readings, float)
+        self._F, self._B = em.system(self.nav, x, u)
+        self._k_lin, self._cache = k, None
+
+    def _propagate(self, k, h):
+        """P and the estimate from step _k_P to k with the held linearisation."""
+        n = k - self._k_P
+        if n <= 0:
+            return
+        if self._cache is None or self._cache[0] != n:
+            psd2 = self._psd**2 + self._resolution**2 * h / 12.0   # quantisation: white, Δ²/12
+            Qu = em.noise_intensity(self.nav, math.sqrt(psd2))
+            Phi27, Q27 = em.discretise(self._F, self._B, Qu, n * h)
+            Phi, Qd = np.zeros((em.N_FILTER,) * 2), np.zeros((em.N_FILTER,) * 2)
+            Phi[:em.N, :em.N], Qd[:em.N, :em.N] = Phi27, Q27
+            b = self.aiding.baro
+            a, q = kalman.gauss_markov(b.bias_sigma, b.bias_tau, n * h) if b else (1.0, 0.0)
+            Phi[em.BH, em.BH], Qd[em.BH, em.BH] = a, q
+            self._cache = (n, Phi, Qd)
+        _, Phi, Qd = self._cache
+        self.e, self.P = kalman.predict(self.e, self.P, Phi, Qd)
+        self._k_P = k
+
+    def _update(self, found, k, h):
+        x = self.nav.get_state().report
+        for name, z in found:
+            y, H = self.measurements[name].residual(x, z)
+            res = kalman.update(self.e, self.P, y, H, self.measurements[name].R)
+            if self.record:
+                self.innovations.append((k, name, res.nis, res.accepted))
+            if not res.accepted:
+                gate = kalman.GATE_THRESHOLDS[len(y)]
+                self._refuse(name, k, h, f"NIS {res.nis:.4g} above the χ² gate {gate:.4g} "
+                             f"(P = {kalman.GATE_PROBABILITY})")
+                continue
+            self.counts[name][0] += 1
+            self.e, self.P = res.x, res.P
+        self._feed_back()
+
+    def _feed_back(self):
+        """Reset the estimated navigation errors and decoded-sample biases into the
+        navigator (closed loop); their estimate returns to zero."""
+        e = self.e[_FEEDBACK]
+        if not e.any():
+            return
+        T, _ = em.coordinates(self.nav.get_state().report[_Q])
+        self.nav.correct((-(T @ e[:em.N_NAV])).tolist())
+        db = e[em.N_NAV:em.N]
+        if db.any():
+            self.bias = self.bias + db
+            self._offset = tuple((-(self._Dplus @ self.bias)).tolist())
+        self.e = self.e.copy()
+        self.e[_FEEDBACK] = 0.0
+
+    # --------------------------------------------------------------- outputs
+    def outputs(self):
+        """The navigator's outputs (19 floats, OUTPUT_NAMES order): the best estimate."""
+        return self.nav.outputs()
+
+    def sigma(self):
+        """1-σ of the navigation errors at the time of the covariance, {name: (3,)}:
+        r_ned [m], v_ned [m/s], att_ned [rad] (local level north, east, down at the
+        navigated position), g_e [m/s²], w_b [rad/s]."""
+        lat, lon, _ = self.nav.outputs()[16:19]
+        C = ned_axes(lat, lon)
+        P = self.P
+        ned = lambda s: np.sqrt(np.maximum(np.diag(C.T @ P[s, s] @ C), 0.0))  # noqa: E731
+        diag = np.sqrt(np.maximum(np.diag(P), 0.0))
+        return {"r_ned": ned(em.DR), "v_ned": ned(em.DV), "att_ned": ned(em.PHI),
+                "g_e": diag[em.DG], "w_b": diag[em.DW]}
+
+    def instrument_errors(self):
+        """(estimate (13,), 1-σ (13,)): the decoded-sample biases f_O [m/s²], S [s⁻²],
+        ω̇ [rad/s²] (``bias`` plus what is not yet fed back), then the baro bias [m]."""
+        est = np.r_[self.bias + self.e[em.N_NAV:em.N], self.e[em.BH]]
+        sig = np.sqrt(np.maximum(np.diag(self.P)[em.N_NAV:], 0.0))
+        return est, sig
