@@ -17,10 +17,21 @@ Parameters (fixed; set before the end of initialisation)
     ``seed`` (Integer): noise seed. Negative (default): the scenario's.
     ``bias1_x … bias6_z`` [m/s²]: bias added to the scenario's bias of each
         channel (default 0).
+    Aiding (the scenario's ``[aiding]``, ggins.aiding; none by default):
+    ``baro_sigma`` [m], ``gnss_sigma_r`` [m], ``gnss_sigma_v`` [m/s], ``st_sigma``
+        [rad]: white noise of each aiding sensor. Negative (default): the
+        scenario's; 0: that sensor off; positive: this σ (the sensor is added with
+        ggins.aiding's default rate when the scenario has none). A ``seed`` ≥ 0 seeds
+        the aiding noise too.
 Outputs (at the current time t; valid at the start too: in Initialization Mode,
 from the parameters set so far, and from its end on)
     ``a1_x … a6_z`` [m/s²]: the 18 readings at t (ggins.INPUT_NAMES), and the
     true state under ggins.OUTPUT_NAMES with the navigator's units.
+    The aiding measurements (ggins.aiding.AIDING_REALS: ``baro_h``, ``gnss_r_*``,
+    ``gnss_v_*``, ``st_q_*``) and the Booleans ``baro_valid``, ``gnss_valid``,
+    ``st_valid``, true at the step where a new measurement arrives (the values are
+    0 at the other steps). Registered after every older variable: the value
+    references of those are unchanged.
 
 Failure behaviour: invalid parameters (unknown scenario, L = 0, …) are refused at
 the end of initialisation with a logged message, and every later doStep is
@@ -114,6 +125,20 @@ class GGTruth(GGSlave):
         self._add_parameter(Integer, "seed", int, "noise seed; negative: the scenario's")
         self._add_parameter(String, "scenario", str, "shipped scenario name (e.g. flight, "
                             "tumbling) or path to a scenario TOML file")
+        # The aiding outputs come after every older variable, so theirs keep their
+        # value references (ggins.fmuaiding).
+        from ggins import fmuaiding
+        S, off = fmuslave.RealSpec, "; negative: the scenario's; 0: the sensor off"
+        self._rt.extend([
+            S("baro_sigma", _P, _FIXED, -1.0, "m", "baro white noise [m]" + off),
+            S("gnss_sigma_r", _P, _FIXED, -1.0, "m", "GNSS position white noise per axis [m]" + off),
+            S("gnss_sigma_v", _P, _FIXED, -1.0, "m/s", "GNSS velocity white noise per axis [m/s]" + off),
+            S("st_sigma", _P, _FIXED, -1.0, "rad", "star-tracker white noise per axis [rad]" + off),
+            *fmuaiding.real_specs(_O, _CONT, "0 when its *_valid is false")])
+        self._par = [i for i, c in enumerate(self._rt.causality) if c == "parameter"]
+        self._ao = self._rt.index["baro_h"]
+        self._flags = fmuaiding.Flags(self, _O)
+        self._sensors = None
 
     def _key(self):
         return (super()._key(), self.seed, self.scenario, self._t0)
@@ -163,7 +188,27 @@ class GGTruth(GGSlave):
             resolution=e.resolution if p["resolution"] < 0 else p["resolution"],
             seed=e.seed if self.seed < 0 else self.seed)
         s = dataclasses.replace(s, gradiometer=dataclasses.replace(g, L=L, errors=errors))
-        return s.truth(dt), dt
+        return s.truth(dt), dt, self._aiding(s, p, dt)
+
+    def _aiding(self, s, p, dt):
+        """ggins.aiding.AidingSensors of the scenario with the parameters' overrides."""
+        from ggins import aiding as ai
+        a = s.aiding or ai.Aiding()
+        changes = {}
+        for name, cls, key, par in (("baro", ai.Baro, "sigma", "baro_sigma"),
+                                    ("gnss", ai.Gnss, "sigma_r", "gnss_sigma_r"),
+                                    ("gnss", ai.Gnss, "sigma_v", "gnss_sigma_v"),
+                                    ("star_tracker", ai.StarTracker, "sigma_arcsec", "st_sigma")):
+            x = p[par] / ai.ARCSEC if par == "st_sigma" else p[par]
+            sensor = changes.get(name, getattr(a, name))
+            if x == 0.0:
+                changes[name] = None
+            elif x > 0.0 and (name not in changes or changes[name] is not None):
+                changes[name] = dataclasses.replace(sensor or cls(), **{key: x})
+        a = dataclasses.replace(a, **changes)
+        if self.seed >= 0:
+            a = dataclasses.replace(a, seed=self.seed)
+        return ai.AidingSensors(a, dt)
 
     def _publish(self):
         """Outputs <- sample k; raises ValueError (outputs unchanged) if not finite."""
@@ -175,15 +220,18 @@ class GGTruth(GGSlave):
             raise ValueError(f"non-finite outputs {', '.join(bad)} at t = "
                              f"{self._t0 + self._k * self._dt!r} s (parameters out of any "
                              "physical range?)")
+        sample = self._sensors.at(self._k, state)
         v = self._rt.v
         v[self._ro:self._ro + self._nro] = r
         v[self._so:self._so + self._nso] = s
+        v[self._ao:self._ao + len(sample.reals())] = sample.reals()
+        self._flags.values[:] = sample.flags()
 
     def _build(self):
         from ggins.truth import TruthStream
         self._stream = None
         try:
-            truth, dt = self._truth()
+            truth, dt, self._sensors = self._truth()
             self._dt, self._k = dt, 0
             self._stream = TruthStream(truth, self._t0, dt)
             self._publish()
@@ -211,6 +259,22 @@ class GGTruth(GGSlave):
             raise
         return True
 
+    def get_boolean(self, vrs):
+        if self._rt is not None and self._flags.owns(vrs):
+            try:
+                if self._mode == "initialising":
+                    self._prepare()           # outputs at t0, as get_real gives them
+            except Exception as exc:  # noqa: BLE001
+                self._log(f"getBoolean: {type(exc).__name__}: {exc}", "error")
+            return self._flags.get(vrs)
+        return super().get_boolean(vrs)
+
+    def set_boolean(self, vrs, values):
+        if self._rt is not None and self._flags.owns(vrs):
+            self._log(f"setBoolean: {self._flags.set(vrs, values)} (ignored)", "warning")
+            return
+        super().set_boolean(vrs, values)
+
     # The truth's part of the FMU state (docs/fmu_state.md): every sample is a pure
     # function of its index and the parameters, so the index is all it needs.
     STATE_FIELDS = [] if fmuslave is None else [
@@ -233,7 +297,7 @@ class GGTruth(GGSlave):
             raise ValueError(f"scenario {name!r} is neither this instance's scenario "
                              f"parameter ({self.scenario!r}) nor a shipped scenario; set the "
                              "parameter before restoring")
-        stream = None
+        stream, sensors = None, self._sensors
         if f["dt"]:
             key = (tuple(f["values"][i] for i in self._par), seed, name, f["t0"][0])
             st = self._stream
@@ -243,7 +307,7 @@ class GGTruth(GGSlave):
                 kept = self._rt.v[:], self.seed, self.scenario
                 try:                       # build from the state's own parameters
                     self._rt.v[:], self.seed, self.scenario = f["values"], seed, name
-                    truth, dt = self._truth()
+                    truth, dt, sensors = self._truth()
                 finally:
                     self._rt.v[:], self.seed, self.scenario = kept
                 if dt != f["dt"][0]:
@@ -251,11 +315,17 @@ class GGTruth(GGSlave):
                                      f"the state's parameters ({dt!r} s)")
                 stream = TruthStream(truth, f["t0"][0], dt)
             readings, state = stream.at(k)
-            if [*readings.tolist(), *state.tolist()] != [
-                    *f["values"][self._ro:self._ro + self._nro], *f["values"][self._so:self._so + self._nso]]:
+            aiding = sensors.at(k, state).reals()
+            if [*readings.tolist(), *state.tolist(), *aiding] != [
+                    *f["values"][self._ro:self._ro + self._nro],
+                    *f["values"][self._so:self._so + self._nso],
+                    *f["values"][self._ao:self._ao + len(aiding)]]:
                 raise ValueError(f"its outputs are not those of sample {k}")
 
         def apply():
             self._stream, self._k, self._dt = stream, k, f["dt"][0] if f["dt"] else None
             self.seed, self.scenario = seed, name
+            if stream is not None:
+                self._sensors = sensors
+                self._flags.values[:] = sensors.at(k, stream.at(k)[1]).flags()
         return apply

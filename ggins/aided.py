@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import logging
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -37,11 +38,30 @@ from . import error_model as em
 from . import kalman
 from .aiding import NO_AIDING, Aiding, AidingSample
 from .measurements import BaroAltitude, GnssPosition, GnssVelocity, StarTracker
-from .navigator import ORDER, Navigator
+from .navigator import ORDER, Navigator, NavigatorState
 
 _LOG = logging.getLogger(__name__)
 _Q = slice(3, 7)                      # the quaternion among the navigator's coordinates
 _FEEDBACK = slice(0, em.N)            # states reset into the navigator after each update
+
+
+class AidedState(NamedTuple):
+    """The whole internal state of an AidedNavigator: plain numbers only. nav: the
+    NavigatorState; P (N_FILTER², row-major), e (N_FILTER,): covariance and estimate;
+    bias (12,): decoded-sample bias taken out of the readings; F (27², row-major), B
+    (27·12): the held linearisation (None before the first step); k_lin, k_P: its
+    step and that of P; every: steps per filter interval (None before the first
+    step); counts: accepted, refused per measurement, in ``measurements`` order."""
+    nav: tuple
+    P: tuple
+    e: tuple
+    bias: tuple
+    F: tuple | None
+    B: tuple | None
+    k_lin: int
+    k_P: int
+    every: int | None
+    counts: tuple
 
 
 def ned_axes(lat, lon):
@@ -119,6 +139,37 @@ class AidedNavigator:
         self.counts = {n: [0, 0] for n in self.measurements}  # accepted, refused
         self.innovations = []                # (k, name, NIS, accepted), when recording
         self.record = False
+
+    # ----------------------------------------------------------------- state
+    def get_state(self) -> "AidedState":
+        """The whole internal state as plain numbers (continuing from it, after
+        set_state, is bit-identical)."""
+        flat = lambda a: None if a is None else tuple(a.ravel().tolist())  # noqa: E731
+        return AidedState(self.nav.get_state(), flat(self.P), flat(self.e), flat(self.bias),
+                          flat(self._F), flat(self._B), self._k_lin, self._k_P, self._every,
+                          tuple(c for n in self.measurements for c in self.counts[n]))
+
+    def set_state(self, state: "AidedState"):
+        """Restore a get_state() (ValueError, changing nothing, for one of the wrong
+        shape or with non-finite numbers)."""
+        st = AidedState(*state)
+        n, nb = em.N_FILTER, em.N - em.N_NAV
+        shapes = ((st.P, n * n), (st.e, n), (st.bias, nb))
+        if any(v is None or len(v) != size for v, size in shapes) or \
+                (st.F is None) != (st.B is None) or len(st.counts) != 2 * len(self.measurements):
+            raise ValueError("AidedNavigator.set_state: a filter state of the wrong shape")
+        if st.F is not None and (len(st.F) != em.N * em.N or len(st.B) != em.N * 12):
+            raise ValueError("AidedNavigator.set_state: a linearisation of the wrong shape")
+        if not np.all(np.isfinite([*st.P, *st.e, *st.bias, *(st.F or ()), *(st.B or ())])):
+            raise ValueError("AidedNavigator.set_state: a non-finite number")
+        self.nav.set_state(NavigatorState(*st.nav).check())
+        self.P, self.e = np.array(st.P).reshape(n, n), np.array(st.e)
+        self.bias = np.array(st.bias)
+        self._offset = tuple((-(self._Dplus @ self.bias)).tolist()) if self.bias.any() else None
+        self._F = None if st.F is None else np.array(st.F).reshape(em.N, em.N)
+        self._B = None if st.B is None else np.array(st.B).reshape(em.N, 12)
+        self._k_lin, self._k_P, self._every, self._cache = st.k_lin, st.k_P, st.every, None
+        self.counts = {m: list(st.counts[2 * i:2 * i + 2]) for i, m in enumerate(self.measurements)}
 
     # ------------------------------------------------------------------ step
     def step(self, readings, h, aiding: AidingSample = NO_AIDING):

@@ -6,6 +6,7 @@
     ggins validate [--fmu-dir DIR]
     ggins scenarios
     ggins errors ...
+    ggins consistency SCENARIO [--runs N] [--duration S] [--plot DIR]
 
 Exit status: 0 success; 1 an ``[expect]`` bound exceeded, a run that failed, or
 FMUs that do not validate; 2 a usage or scenario error (message on stderr, no
@@ -270,6 +271,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("errors", help="error analysis: the seed's eqs. 15-16 against the "
                    "nonlinear navigator ('ggins errors --help')", add_help=False)
+    sub.add_parser("consistency", help="NEES/NIS Monte-Carlo of the aided navigator "
+                   "('ggins consistency --help')", add_help=False)
     return p
 
 
@@ -280,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] == "errors":
             return cmd_errors(argv[1:])
+        if argv and argv[0] == "consistency":          # the aided filter (ggins.consistency)
+            from ggins.consistency import main as consistency_main
+            return consistency_main(argv[1:])
         parser = build_parser()
         try:
             args = parser.parse_args(argv)

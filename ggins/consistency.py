@@ -26,7 +26,7 @@ import numpy as np
 from . import error_model as em
 from .aided import AidedNavigator, initial_covariance, ned_axes
 from .aiding import AidingSensors
-from .navigator import ORDER, Navigator
+from .navigator import Navigator
 from .rotation import quat_multiply
 
 #: NEES blocks: name -> slice of the filter state.
@@ -140,8 +140,8 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
 
     seed None: the scenario as written ([initial_errors], its biases and seeds).
     seed s: a Monte-Carlo draw: start error and reading biases from the filter's
-    prior (added to the scenario's biases), reading noise seed and aiding seed
-    derived from s. Returns an AidedRun.
+    prior (in place of the scenario's), reading noise seed and aiding seed derived
+    from s. Returns an AidedRun.
     """
     import time
 
@@ -161,8 +161,8 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         rng = np.random.default_rng([int(seed), 0x61696465])
         P0 = initial_covariance(probe, aiding)
         e0 = rng.multivariate_normal(np.zeros(em.N_NAV), P0[:em.N_NAV, :em.N_NAV])
-        extra = rng.normal(0.0, aiding.filter.bias_sigma, 18)
-        errors = dataclasses.replace(grad.errors, bias=tuple(np.add(grad.errors.bias, extra)),
+        extra = rng.normal(0.0, aiding.filter.bias_sigma, 18)   # [m/s²], from the prior
+        errors = dataclasses.replace(grad.errors, bias=tuple(extra),
                                      seed=grad.errors.seed + 7919 * int(seed))
         grad = dataclasses.replace(grad, errors=errors)
         scenario = dataclasses.replace(scenario, gradiometer=grad,
@@ -219,3 +219,254 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
                     out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost)
+
+
+# ------------------------------------------------------------------ Monte-Carlo
+
+def _mc_task(scenario, duration, seed, record_every):
+    """One Monte-Carlo run (a dask task): what the statistics need, small."""
+    r = run(scenario, duration=duration, seed=seed, record_every=record_every,
+            log=lambda msg: None)
+    ned = [r.ned(c[0]) for c in CHANNELS]
+    sb = slice(em.N_NAV, em.N)
+    eb, Pb = r.error[-1, sb], r.P[-1, sb, sb]
+    return dict(t=r.t, nees=np.stack([r.nees(b) for b in BLOCKS], -1),
+                err=np.concatenate([e for e, _ in ned], -1),
+                sig=np.concatenate([s for _, s in ned], -1),
+                bias_err=eb, bias_sig=np.sqrt(np.diag(Pb)),
+                bias_nees=float(eb @ np.linalg.solve(Pb, eb)), counts=r.counts)
+
+
+@dataclass
+class ConsistencyResult:
+    """N aided runs of one scenario. t (m,) [s]; nees (N, m, 3) per BLOCKS; err, sig
+    (N, m, 9): error and 1-σ on local-level N, E, D for r [m], v [m/s], att [rad];
+    bias_err, bias_sig (N, 12): decoded-sample bias error and 1-σ at the end;
+    bias_nees (N,); seeds (N,)."""
+    scenario: str
+    t: np.ndarray
+    nees: np.ndarray
+    err: np.ndarray
+    sig: np.ndarray
+    bias_err: np.ndarray
+    bias_sig: np.ndarray
+    bias_nees: np.ndarray
+    seeds: np.ndarray
+
+    @property
+    def runs(self) -> int:
+        return len(self.seeds)
+
+    def band(self, dof=3, confidence=0.95):
+        """The central ``confidence`` interval of the average NEES of N runs of a
+        ``dof``-state block: χ²(N·dof) quantiles over N."""
+        from .kalman import chi2_quantile
+        n, a = self.runs, 0.5 * (1.0 - confidence)
+        return chi2_quantile(a, n * dof) / n, chi2_quantile(1.0 - a, n * dof) / n
+
+    def mean_nees(self):
+        """NEES̄ (m, 3): the average over the runs, per block."""
+        return self.nees.mean(axis=0)
+
+    def inside(self):
+        """(3,) the fraction of epochs (t > 0) at which NEES̄ lies inside the 95 % band."""
+        lo, hi = self.band()
+        m = self.mean_nees()[1:]
+        return np.mean((m > lo) & (m < hi), axis=0)
+
+    def rms_ratio(self):
+        """(9,) RMS error over runs and epochs (t > 0) over the RMS reported σ."""
+        e, s = self.err[:, 1:], self.sig[:, 1:]
+        return np.sqrt(np.mean(e**2, axis=(0, 1)) / np.mean(s**2, axis=(0, 1)))
+
+    def table(self) -> str:
+        lo, hi = self.band()
+        blo, bhi = self.band(dof=self.bias_err.shape[1])
+        m = self.mean_nees()
+        lines = [f"Consistency of the aided filter: {self.scenario}, N = {self.runs} runs, "
+                 f"{self.t[-1]:g} s each",
+                 f"average NEES (3 states) 95 % band [{lo:.3f}, {hi:.3f}]",
+                 f"{'block':>9} {'time-mean':>10} {'final':>8} {'epochs in band':>15}"]
+        for j, name in enumerate(BLOCKS):
+            lines.append(f"{name:>9} {m[1:, j].mean():10.3f} {m[-1, j]:8.3f} "
+                         f"{100 * self.inside()[j]:14.1f}%")
+        lines.append("RMS error / RMS reported sigma (N E D):")
+        ratio = self.rms_ratio()
+        rms = np.sqrt(np.mean(self.err[:, 1:]**2, axis=(0, 1)))
+        for j, (name, unit, _) in enumerate(CHANNELS):
+            cells = "  ".join(f"{rms[3 * j + i]:.3e} ({ratio[3 * j + i]:.3f})" for i in range(3))
+            lines.append(f"{name:>4} [{unit}]: {cells}")
+        b = self.bias_err / self.bias_sig
+        lines.append(f"decoded-sample biases at the end: NEES̄ {self.bias_nees.mean():.3f} "
+                     f"(12 states, band [{blo:.3f}, {bhi:.3f}]); |error| < 1σ in "
+                     f"{100 * np.mean(np.abs(b) < 1):.1f} %, < 2σ in "
+                     f"{100 * np.mean(np.abs(b) < 2):.1f} % of the components")
+        sig0 = self.bias_sig.mean(0)
+        lines.append("  final 1-sigma, f_O [m/s2] " + " ".join(f"{s:.2e}" for s in sig0[0:3])
+                     + "; S [1/s2] " + " ".join(f"{s:.2e}" for s in sig0[3:9])
+                     + "; wdot [rad/s2] " + " ".join(f"{s:.2e}" for s in sig0[9:12]))
+        return "\n".join(lines)
+
+
+def monte_carlo(scenario, runs=20, duration=None, record_every=None, first_seed=1,
+                scheduler=None, n_workers=2, progress=True) -> ConsistencyResult:
+    """N aided runs of ``scenario`` with seeds first_seed … on dask.distributed."""
+    from .montecarlo import run_tasks
+
+    if runs < 2:
+        raise ValueError(f"runs must be at least 2, got {runs}")
+    seeds = np.arange(first_seed, first_seed + runs)
+    every = record_every or max(1, int(round(1.0 / scenario.step)))
+    out = run_tasks(_mc_task, [(scenario, duration, int(s), every) for s in seeds],
+                    scheduler=scheduler, n_workers=n_workers, progress=progress,
+                    desc="consistency")
+    stack = lambda key: np.array([o[key] for o in out])  # noqa: E731
+    return ConsistencyResult(scenario.name, out[0]["t"], stack("nees"), stack("err"),
+                             stack("sig"), stack("bias_err"), stack("bias_sig"),
+                             stack("bias_nees"), seeds)
+
+
+# ------------------------------------------------------------------------ plots
+
+def plot_run(r: AidedRun, path, title, outages=()):
+    """Error and ±3σ per local-level channel (rows r, v, att; columns N, E, D), GNSS
+    outages shaded, the vertical scale that of t ≥ 60 s; with a free-inertial run, a second figure ``*_vertical.png``: the
+    vertical error aided and free-inertial on a log scale. Returns the paths."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+
+    path = Path(path)
+    t = r.t / 60.0
+    fig, axes = plt.subplots(3, 3, figsize=(13, 9), sharex=True)
+    for i, (name, unit, _) in enumerate(CHANNELS):
+        e, s = r.ned(name)
+        for j in range(3):
+            ax = axes[i, j]
+            ax.fill_between(t, -3 * s[:, j], 3 * s[:, j], color="0.85", label="±3σ")
+            ax.plot(t, e[:, j], lw=0.6, color="C0", label="error")
+            for a, b in outages:
+                ax.axvspan(a / 60.0, b / 60.0, color="C3", alpha=0.12,
+                           label="GNSS outage" if a == outages[0][0] else None)
+            late = r.t >= 60.0              # the scale of the settled filter, not of the start
+            if late.any():
+                top = 1.15 * max(np.abs(e[late, j]).max(), 3 * s[late, j].max())
+                ax.set_ylim(-top, top)
+            ax.set_title(f"{name}_{_AXES[j]} [{unit}]", fontsize=9)
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("t [min]")
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    paths = [path]
+    if r.free is not None:
+        vpath = path.with_name(path.stem + "_vertical.png")
+        fig, ax = plt.subplots(figsize=(8, 4.5))
+        e, s = r.ned("r")
+        f, _ = r.ned("r", free=True)
+        ax.semilogy(t, np.abs(f[:, 2]), color="C3", label="free-inertial |δr_d|")
+        ax.semilogy(t, np.abs(e[:, 2]), color="C0", lw=0.6, label="aided |δr_d|")
+        ax.semilogy(t, 3 * s[:, 2], color="k", lw=0.8, ls="--", label="aided 3σ")
+        for a, b in outages:
+            ax.axvspan(a / 60.0, b / 60.0, color="C3", alpha=0.12)
+        ax.set_xlabel("t [min]")
+        ax.set_ylabel("vertical position error [m]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+        ax.set_title(f"{title}: vertical channel, aided against free-inertial")
+        fig.tight_layout()
+        fig.savefig(vpath, dpi=110)
+        plt.close(fig)
+        paths.append(vpath)
+    return paths
+
+
+def summary(r: AidedRun, outages=()) -> str:
+    """Peaks per local-level channel: over the run, while GNSS is valid after the first
+    minute, inside the outages (with the peak |error|/σ there), and the free-inertial
+    peak when it ran."""
+    lines = [f"aided run: {r.t[-1]:g} s; aided {r.us_per_step:.1f} µs/step"
+             + (f", free-inertial {r.free_us_per_step:.1f} µs/step (ratio "
+                f"{r.us_per_step / r.free_us_per_step:.2f})" if r.free_us_per_step else ""),
+             f"measurements accepted/refused: {r.counts}"]
+    out = np.zeros(len(r.t), bool)
+    for a, b in outages:
+        out |= (r.t >= a) & (r.t < b)
+    settled = (r.t >= 60.0) & ~out
+    for name, unit, _ in CHANNELS:
+        e, s = r.ned(name)
+        f = r.ned(name, free=True)[0] if r.free is not None else None
+        for j, ax in enumerate(_AXES):
+            cells = [f"{name}_{ax} [{unit}]: peak {np.abs(e[:, j]).max():.3e}",
+                     f"GNSS valid (t>=60 s) {np.abs(e[settled, j]).max():.3e}"]
+            if out.any():
+                cells.append(f"outage {np.abs(e[out, j]).max():.3e} "
+                             f"(max |e|/σ {np.max(np.abs(e[out, j]) / s[out, j]):.2f})")
+            cells.append(f"end {e[-1, j]:+.3e} (σ {s[-1, j]:.3e})")
+            if f is not None:
+                cells.append(f"free-inertial peak {np.abs(f[:, j]).max():.3e}")
+            lines.append(", ".join(cells))
+    ratio = np.abs(r.error[:, em.N_NAV:]) / np.sqrt(np.maximum(
+        np.einsum("tii->ti", r.P[:, em.N_NAV:, em.N_NAV:]), 1e-300))
+    lines.append("instrument errors at the end (true, estimated, 1-σ): "
+                 + "; ".join(f"{t:.3e} {e:.3e} {s:.2e}" for t, e, s in
+                             zip(r.bias[:12], r.estimate[:12], r.estimate_sigma[:12])))
+    lines.append(f"max |bias error|/σ at the end: {ratio[-1, :12].max():.2f}")
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``python -m ggins.consistency`` / ``ggins consistency``."""
+    import argparse
+    import sys
+    from pathlib import Path
+
+    from .scenario import ScenarioError, load
+
+    p = argparse.ArgumentParser(prog="ggins consistency", description=(
+        "Consistency of the aided navigator's filter on a scenario with an [aiding] "
+        "section: N Monte-Carlo runs on dask.distributed (average NEES against its "
+        "chi-square band, RMS error against the mean reported sigma per channel), or, "
+        "with --runs 0, the scenario as written once, with plots."))
+    p.add_argument("scenario", metavar="SCENARIO")
+    p.add_argument("--runs", type=int, default=20, metavar="N", help="Monte-Carlo runs "
+                   "(default 20); 0: one run of the scenario as written")
+    p.add_argument("--duration", type=float, metavar="S", help="override the duration [s]")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
+    p.add_argument("--workers", type=int, default=2, help="LocalCluster workers (default 2)")
+    p.add_argument("--plot", metavar="DIR", help="with --runs 0: write the plots here")
+    p.add_argument("--no-progress", action="store_true")
+    try:
+        args = p.parse_args(argv)
+    except SystemExit as exc:              # usage errors exit 2, --help 0
+        return int(exc.code or 0)
+    try:
+        sc = load(args.scenario)
+    except ScenarioError as exc:
+        print(f"ggins consistency: error: {exc}", file=sys.stderr)
+        return 2
+    if sc.aiding is None:
+        print(f"ggins consistency: error: scenario {sc.name} has no [aiding] section",
+              file=sys.stderr)
+        return 2
+    if args.runs == 0:
+        r = run(sc, duration=args.duration, free=True)
+        outages = sc.aiding.gnss.outages if sc.aiding.gnss else ()
+        print(summary(r, outages))
+        if args.plot:
+            Path(args.plot).mkdir(parents=True, exist_ok=True)
+            for path in plot_run(r, Path(args.plot) / f"{sc.name}.png", sc.name, outages):
+                print(f"plot: {path}")
+        return 0
+    res = monte_carlo(sc, runs=args.runs, duration=args.duration, scheduler=args.scheduler,
+                      n_workers=args.workers, progress=not args.no_progress)
+    print(res.table())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -33,7 +33,8 @@ from pathlib import Path
 from .scenario import DEFAULT_SCENARIO, shipped_dir
 
 #: modelIdentifier -> slave script file name (in the ggins.fmu_src package).
-SLAVES = {"GGNavigator": "ggnavigator_slave.py", "GGTruth": "ggtruth_slave.py"}
+SLAVES = {"GGNavigator": "ggnavigator_slave.py", "GGTruth": "ggtruth_slave.py",
+          "GGAidedNavigator": "ggaided_slave.py"}   # the aided navigator (ggins.aided)
 #: System descriptions written beside the FMUs by ``ggins build`` (ggins.systems).
 SYSTEM_FILES = ("OspSystemStructure.xml", "GGSystem.ssp", "GGSystem.fmu")
 #: Default output folder of build_fmu.py / ggins build (git-ignored).
@@ -49,6 +50,8 @@ UNITS = {
     "m/s": {"m": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},
+    "rad/s2": {"rad": 1, "s": -2},      # the aided navigator's ω̇ bias
+    "1/s2": {"s": -2},                  # its gradient (S) bias
     "1": {},
     # root PSD of acceleration noise, m/s²/√Hz = m·s^-1.5: not integer exponents,
     # so no BaseUnit is given.
@@ -208,6 +211,7 @@ def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None) -> dict[str, Path
     infos = {"GGNavigator": {**base, "defaults": navigator_defaults(),
                              "defaults_from": f"{DEFAULT_SCENARIO} truth state at t = 0"},
              "GGTruth": dict(base)}
+    infos["GGAidedNavigator"] = infos["GGNavigator"]
     return {m: _build_one(m, out_dir, infos[m]) for m in (models or SLAVES)}
 
 

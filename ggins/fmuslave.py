@@ -170,21 +170,35 @@ class SlaveRuntime:
 
     def __init__(self, slave, model: str, specs: list):
         self.slave, self.model = slave, model
-        self.v = [s.start for s in specs]
-        self.n = len(specs)
-        self.names = [s.name for s in specs]
-        self.units = {s.name: s.unit for s in specs}
-        self.causality = [s.causality.name for s in specs]
-        self.writable = [c in ("parameter", "input") for c in self.causality]
-        self.index = {s.name: i for i, s in enumerate(specs)}
+        self.v, self.names, self.units, self.causality, self.index = [], [], {}, [], {}
+        self.n = 0
+        self.extend(specs)
+
+    def extend(self, specs: list) -> None:
+        """Register more Reals, after any variables registered since; the value
+        references in between (other types) hold unusable placeholders, so a Real's
+        value reference stays its index in ``v``."""
+        gap = len(self.slave.vars) - self.n
+        for _ in range(gap):
+            self.v.append(math.nan)
+            self.names.append("(not a Real)")
+            self.causality.append("none")
         v = self.v
-        for i, s in enumerate(specs):
+        for s in specs:
+            i = len(v)
+            v.append(s.start)
+            self.names.append(s.name)
+            self.units[s.name] = s.unit
+            self.causality.append(s.causality.name)
+            self.index[s.name] = i
             var = Real(s.name, causality=s.causality, variability=s.variability,
                        description=s.description,
                        getter=(lambda i=i: v[i]), setter=(lambda x, i=i: self.set_real([i], [x])))
-            slave.register_variable(var)
+            self.slave.register_variable(var)
             if var.value_reference != i:
-                raise RuntimeError(f"{model}: Reals must be registered first")
+                raise RuntimeError(f"{self.model}: Reals must be registered first")
+        self.n = len(v)
+        self.writable = [c in ("parameter", "input") for c in self.causality]
 
     # -- logging ---------------------------------------------------------------
     def log(self, msg: str, status: str = "ok") -> None:

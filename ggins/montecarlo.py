@@ -92,6 +92,53 @@ class MonteCarloResult:
         return "\n".join(lines)
 
 
+def run_tasks(fn, arglists, *, scheduler=None, n_workers=2, progress=True, shared=None,
+              desc="Monte-Carlo"):
+    """[fn(*args) for args in arglists], each a dask task, on a LocalCluster of
+    n_workers processes (or the cluster at ``scheduler``), results in order.
+    ``shared``: index of an argument that is the same large array in every task,
+    scattered once to all workers."""
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise ValueError("the Monte-Carlo needs dask.distributed "
+                         f"(pip install 'ggins[analysis]'): {exc}") from None
+    if n_workers < 1:
+        raise ValueError(f"n_workers must be at least 1, got {n_workers}")
+    cluster = None
+    if scheduler is None:
+        # dashboard on a free port: a fixed one would clash with any other cluster
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        arglists = [list(a) for a in arglists]
+        if shared is not None and arglists:
+            big = client.scatter(arglists[0][shared], broadcast=True)
+            for a in arglists:
+                a[shared] = big
+        futures = [client.submit(fn, *a, pure=False) for a in arglists]
+        index = {f.key: i for i, f in enumerate(futures)}
+        results = [None] * len(futures)
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(futures), unit="run", desc=desc)
+        for fut in as_completed(futures):
+            results[index[fut.key]] = fut.result()
+            if bar is not None:
+                bar.update(1)
+        if bar is not None:
+            bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return results
+
+
 def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duration: float | None = None,
                     step: float = 1.0, record: float = 1.0, decimate: int = 10,
                     case: EquatorialCase = EquatorialCase(), backend: str = "direct",
@@ -99,11 +146,6 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
                     first_seed: int = 1, progress: bool = True) -> MonteCarloResult:
     """Run the Monte-Carlo. duration defaults to one Schuler period; ``decimate`` keeps
     every that many recorded samples (the tasks return little data)."""
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError as exc:
-        raise ValueError("the Monte-Carlo needs dask.distributed "
-                         f"(pip install 'ggins[analysis]'): {exc}") from None
     if n_workers < 1:
         raise ValueError(f"n_workers must be at least 1, got {n_workers}")
     if n_runs < 2:
@@ -122,33 +164,7 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
     t = lm.t[::decimate]
     seeds = np.arange(first_seed, first_seed + n_runs)
 
-    cluster = None
-    if scheduler is None:
-        # dashboard on a free port: a fixed one would clash with any other cluster
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")
-        client = Client(cluster)
-    else:
-        client = Client(scheduler)
-    try:
-        base_f = client.scatter(base, broadcast=True)
-        futures = [client.submit(_task, case, settings, noise_psd, int(s), base_f, decimate,
-                                 pure=False)
-                   for s in seeds]
-        index = {f.key: i for i, f in enumerate(futures)}
-        errors = [None] * n_runs
-        bar = None
-        if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=n_runs, unit="run", desc="Monte-Carlo")
-        for fut in as_completed(futures):
-            errors[index[fut.key]] = fut.result()
-            if bar is not None:
-                bar.update(1)
-        if bar is not None:
-            bar.close()
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    errors = run_tasks(_task, [(case, settings, noise_psd, int(s), base, decimate) for s in seeds],
+                       scheduler=scheduler, n_workers=n_workers, progress=progress,
+                       shared=5)
     return MonteCarloResult(t, np.array(errors), sigma, seeds, noise_psd)

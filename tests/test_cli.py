@@ -70,6 +70,7 @@ def test_stale_fmus_are_detected(tmp_path, built_fmus):
     d.mkdir()
     (d / "GGTruth.fmu").write_bytes(b"not an fmu")                       # unreadable build id
     shutil.copy2(built_fmus / "GGNavigator.fmu", d / "GGNavigator.fmu")
+    shutil.copy2(built_fmus / "GGAidedNavigator.fmu", d / "GGAidedNavigator.fmu")
     assert fmubuild.stale_fmus(d) == ["GGTruth"]
     (d / "GGTruth.fmu").unlink()
     assert fmubuild.stale_fmus(d) == ["GGTruth"]                              # missing
@@ -231,7 +232,7 @@ def test_build_and_validate(tmp_path, capsys):
     capsys.readouterr()
     assert run_cli("validate", "--fmu-dir", d) == 0
     out = capsys.readouterr().out
-    assert out.count(": valid") == 2
+    assert out.count(": valid") == 3                 # GGNavigator, GGTruth, GGAidedNavigator
 
 
 def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch):

@@ -47,7 +47,8 @@ def test_interface_names_are_the_public_contract(built_fmus):
     assert by(nav, "input") == list(INPUT_NAMES)
     assert by(nav, "output") == list(OUTPUT_NAMES)
     truth = read_model_description(str(built_fmus / "GGTruth.fmu")).modelVariables
-    assert by(truth, "output") == [*INPUT_NAMES, *OUTPUT_NAMES]
+    from ggins.aiding import AIDING_FLAGS, AIDING_REALS
+    assert by(truth, "output") == [*INPUT_NAMES, *OUTPUT_NAMES, *AIDING_REALS, *AIDING_FLAGS]
     params = {v.name: v for v in truth if v.causality == "parameter"}
     assert params["scenario"].type == "String" and params["scenario"].start == "flight"
     assert {"dt", "L", "noise_psd", "resolution", "seed", "bias1_x", "bias6_z"} <= set(params)
@@ -82,7 +83,7 @@ def test_fmus_carry_ggins_scenarios_and_build_id(built_fmus):
 
 
 def test_stale_fmus_are_detected(built_fmus, tmp_path):
-    for model in ("GGNavigator", "GGTruth"):
+    for model in ("GGNavigator", "GGTruth", "GGAidedNavigator"):
         shutil.copy(built_fmus / f"{model}.fmu", tmp_path)
     _rewrite(tmp_path / "GGTruth.fmu", {"resources/ggtruth_build.json": lambda b: json.dumps(
         {**json.loads(b), "build_id": "0"}).encode()})

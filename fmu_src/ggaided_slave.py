@@ -1,0 +1,305 @@
+"""GGAidedNavigator: the aided gyro-free navigator as an FMI 2.0 co-simulation slave.
+
+The slave only moves values in and out of :class:`ggins.aided.AidedNavigator` (the
+paper's navigator, Tsai 1998, in closed loop with an error-state filter on baro, GNSS
+and star-tracker aiding); the physics and the filter live there.
+
+Variables, in value-reference order
+    parameters (fixed): GGNavigator's (``L``, ``omega_e``, ``r0_*``, ``v0_*``, ``g0_*``,
+        ``w0_*``, ``q0_*``, same defaults); the filter: ``filter_interval`` [s],
+        initial 1-σ per axis ``sig0_r`` [m], ``sig0_v`` [m/s], ``sig0_g`` [m/s²],
+        ``sig0_att`` [rad], ``sig0_w`` [rad/s]; the instrument-error model
+        ``noise_psd`` [m/s²/√Hz], ``resolution`` [m/s²], ``bias_sigma`` [m/s²] (prior
+        σ of each reading's bias); the measurement σ ``baro_sigma`` [m],
+        ``gnss_sigma_r`` [m], ``gnss_sigma_v`` [m/s], ``st_sigma`` [rad] (0: that
+        measurement is not used).
+    inputs: the 18 readings ``a1_x … a6_z`` [m/s²] and the aiding
+        (ggins.aiding.AIDING_REALS and the Booleans AIDING_FLAGS, GGTruth's outputs
+        under the same names), all at the start of the step.
+    outputs: GGNavigator's (ggins.OUTPUT_NAMES), the filter's best estimate; the
+        1-σ ``sig_r_n sig_r_e sig_r_d`` [m], ``sig_v_*`` [m/s], ``sig_att_*`` [rad]
+        on local-level north, east, down; the estimated decoded-sample biases
+        ``bf_*`` [m/s²] (f_O, body axes), ``bs_xx … bs_yz`` [1/s²] (S = sym(A)),
+        ``ba_*`` [rad/s²] (ω̇), each with its 1-σ ``sig_bf_*`` etc.
+
+With no valid aiding the navigation outputs are GGNavigator's bit for bit. A refused
+measurement (not finite, a non-unit quaternion, an innovation above the χ² gate) is
+logged as a warning and changes nothing; the rest of the lifecycle and the failure
+behaviour are GGNavigator's (ggins.fmuslave.GGSlave).
+"""
+import math
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+
+try:  # an exception escaping this module's import would make the instantiation fatal
+    import ggins
+    from ggins import fmuslave
+    from ggins.fmuslave import GGSlave
+except Exception as _exc:  # noqa: BLE001
+    ggins = fmuslave = None
+    _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
+
+    class GGSlave(Fmi2Slave):
+        """Stand-in without a usable ggins: logs why; every step is refused. (Kept in
+        each slave script on purpose: it must work when ggins cannot be imported.)"""
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.log(f"{self.MODEL}: refused: {_NO_GGINS}", Fmi2Status.error)
+
+        def to_xml(self, model_options=dict()):
+            raise RuntimeError(f"{self.MODEL}: cannot build the model description: {_NO_GGINS}")
+
+        def do_step(self, current_time, step_size):
+            self.log(f"{self.MODEL}: doStep(t={current_time!r} s): not running (refused: "
+                     f"{_NO_GGINS})", Fmi2Status.error)
+            return False
+
+        get_real = lambda self, vrs: [math.nan] * len(vrs)
+        get_integer = get_boolean = lambda self, vrs: [0] * len(vrs)
+        get_string = lambda self, vrs: [""] * len(vrs)
+        set_real = set_integer = set_boolean = set_string = lambda self, vrs, values: None
+        _fmu_state_from_bytes = staticmethod(lambda blob: {})
+
+_P, _I, _O = Fmi2Causality.parameter, Fmi2Causality.input, Fmi2Causality.output
+_FIXED, _CONT = Fmi2Variability.fixed, Fmi2Variability.continuous
+
+#: Filter parameters: name, default, unit, description.
+_FILTER = (
+    ("filter_interval", 0.1, "s", "the filter re-linearises and propagates its covariance "
+     "this often [s] (a whole number of steps)"),
+    ("sig0_r", 3.0, "m", "initial 1-sigma of the position error per axis [m]"),
+    ("sig0_v", 0.05, "m/s", "initial 1-sigma of the velocity error per axis [m/s]"),
+    ("sig0_g", 1e-5, "m/s2", "initial 1-sigma of the gravity error per axis [m/s2]"),
+    ("sig0_att", 1e-4, "rad", "initial 1-sigma of the attitude error per axis [rad]"),
+    ("sig0_w", 1e-7, "rad/s", "initial 1-sigma of the rate error per axis [rad/s]"),
+    ("noise_psd", 0.0, "m/s2/Hz0.5", "white noise of every reading, root two-sided PSD "
+     "[m/s2/sqrt(Hz)]"),
+    ("resolution", 0.0, "m/s2", "quantisation step of the readings [m/s2]"),
+    ("bias_sigma", 0.0, "m/s2", "prior 1-sigma of each reading's constant bias [m/s2]"),
+    ("baro_sigma", 0.5, "m", "baro white noise [m]; 0: baro not used"),
+    ("gnss_sigma_r", 1.5, "m", "GNSS position white noise per axis [m]; 0: GNSS not used"),
+    ("gnss_sigma_v", 0.05, "m/s", "GNSS velocity white noise per axis [m/s]; 0: GNSS not used"),
+    ("st_sigma", 5.0 * math.pi / 648000.0, "rad", "star-tracker white noise per axis [rad]; "
+     "0: star tracker not used"),
+)
+#: Estimated instrument errors: name suffix, unit, description (decoded-sample order).
+_ERRORS = (*((f"bf_{a}", "m/s2", f"bias of the decoded specific force f_O, body {a}")
+             for a in "xyz"),
+           *((f"bs_{c}", "1/s2", f"bias of S = sym(A), component {c}")
+             for c in ("xx", "yy", "zz", "xy", "xz", "yz")),
+           *((f"ba_{a}", "rad/s2", f"bias of the decoded angular acceleration, body {a}")
+             for a in "xyz"))
+
+
+def _aided(p, log):
+    """ggins.aided.AidedNavigator from the parameters {name: value}."""
+    from ggins import aiding
+    from ggins.aided import AidedNavigator
+    from ggins.navigator import Navigator
+    vec = lambda k: tuple(p[f"{k}_{a}"] for a in "xyz")  # noqa: E731
+    nav = Navigator(p["L"], p["omega_e"], vec("r0"), vec("v0"), vec("g0"), vec("w0"),
+                    tuple(p[f"q0_{a}"] for a in "wxyz"))
+    f = aiding.FilterSettings(interval=p["filter_interval"], sigma_r=p["sig0_r"],
+                              sigma_v=p["sig0_v"], sigma_g=p["sig0_g"], sigma_att=p["sig0_att"],
+                              sigma_w=p["sig0_w"], bias_sigma=p["bias_sigma"],
+                              noise_psd=p["noise_psd"], resolution=p["resolution"])
+    a = aiding.Aiding(
+        baro=aiding.Baro(sigma=p["baro_sigma"]) if p["baro_sigma"] > 0 else None,
+        gnss=aiding.Gnss(sigma_r=p["gnss_sigma_r"], sigma_v=p["gnss_sigma_v"])
+        if p["gnss_sigma_r"] > 0 and p["gnss_sigma_v"] > 0 else None,
+        star_tracker=aiding.StarTracker(sigma_arcsec=p["st_sigma"] / aiding.ARCSEC)
+        if p["st_sigma"] > 0 else None, filter=f)
+    return AidedNavigator(nav, a, log=log)
+
+
+class GGAidedNavigator(GGSlave):
+    """Gyro-free navigator in closed loop with baro, GNSS and star-tracker aiding."""
+
+    MODEL, BUILD_INFO, NOUN = "GGAidedNavigator", "ggaided_build.json", "navigator"
+    description = ("Aided gyro-free strapdown INS on a canonical gravity gradiometer "
+                   "(Tsai 1998): 18 accelerometer readings and baro, GNSS and star-tracker "
+                   "aiding in, the closed-loop error-state filter's estimate and sigmas out")
+
+    def __init__(self, **kwargs):
+        self._aided = None       # ggins.aided.AidedNavigator, built in initialisation mode
+        self._h = None
+        super().__init__(**kwargs)
+
+    def _specs(self, info):
+        from ggins import aiding, fmuaiding
+        defaults = info["defaults"]
+        S = fmuslave.RealSpec
+        specs = [S("L", _P, _FIXED, defaults.get("L", 0.1), "m",
+                   "gradiometer baseline: distance between the two triads of a pair [m], > 0"),
+                 S("omega_e", _P, _FIXED, defaults.get("omega_e", 7.292115e-5), "rad/s",
+                   "Earth rotation rate about ECEF z [rad/s]")]
+        groups = (("r0", "m", "initial position of O, ECEF {a} [m]"),
+                  ("v0", "m/s", "initial velocity of O relative to the Earth, ECEF {a} [m/s]"),
+                  ("g0", "m/s2", "initial gravity (incl. centrifugal) at O, ECEF {a} [m/s2]"),
+                  ("w0", "rad/s", "initial absolute angular rate, body {a} [rad/s]"))
+        for p, unit, text in groups:
+            specs += [S(f"{p}_{a}", _P, _FIXED, defaults[f"{p}_{a}"], unit, text.format(a=a))
+                      for a in "xyz"]
+        specs += [S(f"q0_{a}", _P, _FIXED, defaults[f"q0_{a}"], "1",
+                    f"initial attitude quaternion body->ECEF, component {a} (scalar first; "
+                    "must be unit to 1e-6)") for a in "wxyz"]
+        specs += [S(n, _P, _FIXED, d, u, text) for n, d, u, text in _FILTER]
+        specs += [S(n, _I, _CONT, 0.0, "m/s2", fmuslave.reading_description(n)
+                    + "; the value at the start of the step") for n in ggins.INPUT_NAMES]
+        specs += fmuaiding.real_specs(_I, _CONT, "at the start of the step, used when its "
+                                      "*_valid input is true")
+        specs += fmuslave.state_specs("navigated")
+        for q, unit, text in (("r", "m", "position"), ("v", "m/s", "velocity"),
+                              ("att", "rad", "attitude")):
+            specs += [S(f"sig_{q}_{a}", _O, _CONT, 0.0, unit, f"1-sigma of the {text} error, "
+                        f"local level {name} [{unit}]") for a, name in
+                      zip("ned", ("north", "east", "down"))]
+        specs += [S(n, _O, _CONT, 0.0, u, f"estimated {t} [{u}]") for n, u, t in _ERRORS]
+        specs += [S("sig_" + n, _O, _CONT, 0.0, u, f"1-sigma of the estimated {t} [{u}]")
+                  for n, u, t in _ERRORS]
+        assert len(aiding.AIDING_REALS) == 11
+        return specs
+
+    def _attach(self, info):
+        from ggins import fmuaiding
+        ix = self._rt.index
+        self._in0, self._a0 = ix[ggins.INPUT_NAMES[0]], ix["baro_h"]
+        self._out0, self._nout = ix[ggins.OUTPUT_NAMES[0]], len(ggins.OUTPUT_NAMES)
+        self._sig0, self._est0 = ix["sig_r_n"], ix[_ERRORS[0][0]]
+        self._flags = fmuaiding.Flags(self, _I)
+
+    def _build(self):
+        self._aided = None
+        p, problem = self._finite_params()
+        if problem is not None:
+            return problem
+        if not p["L"] > 0.0:
+            return f"parameter L = {p['L']!r} m: the baseline must be > 0"
+        try:
+            aided = _aided(p, lambda msg: self._log(msg, "warning"))
+            y = aided.outputs()
+        except (ValueError, ArithmeticError) as exc:
+            return f"invalid parameters: {exc}"
+        if not fmuslave.all_finite(y):
+            return "invalid parameters: the initial state gives non-finite outputs"
+        self._aided = aided
+        self._publish()
+        return None
+
+    def _publish(self):
+        a, v = self._aided, self._rt.v
+        v[self._out0:self._out0 + self._nout] = a.outputs()
+        s = a.sigma()
+        v[self._sig0:self._sig0 + 9] = [*s["r_ned"], *s["v_ned"], *s["att_ned"]]
+        est, sig = a.instrument_errors()
+        n = len(_ERRORS)
+        v[self._est0:self._est0 + n] = est[:n].tolist()
+        v[self._est0 + n:self._est0 + 2 * n] = sig[:n].tolist()
+
+    def _advance(self, current_time, step_size):
+        from ggins.aiding import AidingSample
+        a = self._aided
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            return self._discard(current_time, f"step size {step_size!r} s must be positive "
+                                 "and finite")
+        h = self._h
+        if h is not None and step_size != h and abs(step_size - h) <= 1e-9 * h:
+            step_size = h   # rounding in the host's step arithmetic: the fixed step
+        if self._out_of_step(current_time, self._t0 + a.nav.t, step_size):
+            return False
+        v, i0, a0 = self._rt.v, self._in0, self._a0
+        sample = AidingSample.from_values(v[a0:a0 + 11], self._flags.values)
+        saved = a.get_state()
+        try:
+            a.step(v[i0:i0 + 18], step_size, sample)
+            if not fmuslave.all_finite(a.outputs()):
+                raise ValueError("the step gives non-finite outputs (readings out of any "
+                                 "physical range?)")
+        except (ValueError, ArithmeticError, FloatingPointError) as exc:
+            a.set_state(saved)
+            return self._discard(current_time, str(exc))
+        except BaseException:
+            a.set_state(saved)
+            raise
+        self._publish()
+        self._h = step_size
+        return True
+
+    def get_boolean(self, vrs):
+        if self._rt is not None and self._flags.owns(vrs):
+            return self._flags.get(vrs)
+        return super().get_boolean(vrs)
+
+    def set_boolean(self, vrs, values):
+        if self._rt is not None and self._flags.owns(vrs):
+            self._flags.set(vrs, values)
+            return
+        super().set_boolean(vrs, values)
+
+    # The aided navigator's part of the FMU state (docs/fmu_state.md): the
+    # NavigatorState, the filter (ggins.aided.AidedState) and the Boolean inputs.
+    STATE_FIELDS = [] if fmuslave is None else [
+        fmuslave.Field("k", "i", fmuslave.counts(0, 1)),
+        fmuslave.Field("h", "f", fmuslave.counts(0, 1)),
+        fmuslave.Field("x", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("lo", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("hist", "f", fmuslave.counts(0, 6 * 16)),
+        fmuslave.Field("start", "f", range(0, 6 * 12, 12)),
+        fmuslave.Field("report", "f", fmuslave.counts(0, 16)),
+        fmuslave.Field("u", "f", fmuslave.counts(0, 12)),
+        fmuslave.Field("P", "f", fmuslave.counts(0, 28 * 28)),
+        fmuslave.Field("e", "f", fmuslave.counts(0, 28)),
+        fmuslave.Field("bias", "f", fmuslave.counts(0, 12)),
+        fmuslave.Field("F", "f", fmuslave.counts(0, 27 * 27)),
+        fmuslave.Field("B", "f", fmuslave.counts(0, 27 * 12)),
+        fmuslave.Field("steps", "i", fmuslave.counts(0, 3)),
+        fmuslave.Field("counts", "i", range(0, 9)),
+        fmuslave.Field("flags", "i", fmuslave.counts(3)),
+    ]
+
+    def _snapshot(self):
+        flags = ("flags", "i", [int(b) for b in self._flags.values])
+        if self._aided is None:
+            return [(f.name, f.kind, ()) for f in self.STATE_FIELDS[:-1]] + [flags]
+        st = self._aided.get_state()
+        k, h, x, lo, hist, start, report, u = st.nav
+        flat = lambda rows: [c for r in rows or () for c in r]  # noqa: E731
+        return [("k", "i", [k]), ("h", "f", [] if h is None else [h]), ("x", "f", x or ()),
+                ("lo", "f", lo or ()), ("hist", "f", flat(hist)), ("start", "f", flat(start)),
+                ("report", "f", report), ("u", "f", u or ()), ("P", "f", st.P),
+                ("e", "f", st.e), ("bias", "f", st.bias), ("F", "f", st.F or ()),
+                ("B", "f", st.B or ()),
+                ("steps", "i", [st.k_lin, st.k_P, st.every or 0]),
+                ("counts", "i", st.counts), flags]
+
+    def _restore(self, f):
+        from ggins.aided import AidedState
+        from ggins.navigator import NavigatorState
+        flags = [bool(b) for b in f["flags"]]
+        if not f["k"]:
+            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "u", "F", "B")):
+                raise ValueError("navigator fields without a sample count k")
+            aided = None
+            if f["P"]:        # built, not stepped: its initial state
+                aided = _aided(self._params(f["values"]), lambda m: self._log(m, "warning"))
+        else:
+            rows = lambda v, n: tuple(v[i:i + n] for i in range(0, len(v), n)) or None  # noqa: E731
+            nav = NavigatorState(f["k"][0], f["h"][0] if f["h"] else None, f["x"] or None,
+                                 f["lo"] or None, rows(f["hist"], 16), rows(f["start"], 12) or (),
+                                 f["report"], f["u"] or None).check()
+            if len(f["steps"]) != 3:
+                raise ValueError("the filter's step counters are missing")
+            k_lin, k_P, every = f["steps"]
+            aided = _aided(self._params(f["values"]), lambda m: self._log(m, "warning"))
+            aided.set_state(AidedState(nav, f["P"], f["e"], f["bias"], f["F"] or None,
+                                       f["B"] or None, k_lin, k_P, every or None, f["counts"]))
+            o = self._out0
+            if list(aided.outputs()) != list(f["values"][o:o + self._nout]):
+                raise ValueError("its outputs are not those of its navigator state")
+
+        def apply():
+            self._aided, self._flags.values[:] = aided, flags
+            self._h = None if aided is None else aided.nav.get_state().h
+        return apply

@@ -1,0 +1,112 @@
+"""GGAidedNavigator and GGTruth's aiding outputs through fmpy: validation, bit for bit
+with GGNavigator without aiding, equal to the in-process aided navigator with it,
+FMU state, and GGTruth's older value references unchanged."""
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from ggins import INPUT_NAMES, OUTPUT_NAMES
+from ggins.aiding import AIDING_FLAGS, AIDING_REALS, AidingSample, AidingSensors
+from ggins.fmu_src.ggaided_slave import _aided
+from ggins.fmubuild import navigator_defaults
+from ggins.scenario import load
+from ggins.truth import TruthStream
+from test_fmu_lifecycle import Host
+
+H = 0.01
+SIGMAS = tuple(f"sig_{q}_{a}" for q in ("r", "v", "att") for a in "ned")
+
+
+@pytest.fixture
+def hosts(built_fmus):
+    made = []
+
+    def make(model, name):
+        made.append(Host(built_fmus / f"{model}.fmu", name))
+        return made[-1]
+    yield make
+    for h in made:
+        h.close()
+
+
+def test_the_aided_fmus_validate(built_fmus):
+    for model in ("GGAidedNavigator", "GGTruth"):
+        assert validate_fmu(str(built_fmus / f"{model}.fmu")) == [], model
+
+
+def test_ggtruth_keeps_its_older_value_references(hosts):
+    t = hosts("GGTruth", "truth")
+    # 4 parameters, 18 biases, 18 readings, 19 states: 59 Reals, then seed and scenario
+    assert t.vr["seed"] == 59 and t.vr["scenario"] == 60 and t.vr["h"] == 58
+    assert min(t.vr[n] for n in (*AIDING_REALS, *AIDING_FLAGS)) > 60
+    t.init()                                            # the default scenario: no aiding
+    for k in range(20):
+        assert t.fmu.getBoolean([t.vr[n] for n in AIDING_FLAGS]) == [False] * 3
+        t.step(k * H)
+
+
+def test_without_aiding_ggaidednavigator_is_ggnavigator_bit_for_bit(hosts):
+    nav, aided = hosts("GGNavigator", "nav"), hosts("GGAidedNavigator", "aided")
+    nav.init(), aided.init()
+    ts = TruthStream(load("flight").truth(H), 0.0, H)
+    for k in range(300):
+        r = ts.at(k)[0].tolist()
+        nav.set(INPUT_NAMES, r), aided.set(INPUT_NAMES, r)
+        assert nav.step(k * H) == 0 and aided.step(k * H) == 0
+        assert aided.get() == nav.get()
+    assert all(s > 0 for s in aided.get(SIGMAS))
+
+
+def test_truth_and_aided_fmus_equal_the_in_process_aided_navigator(hosts):
+    """GGTruth on aided_flight feeds GGAidedNavigator through fmpy for 12 s; the
+    in-process AidedNavigator built from the same parameters and fed by the same
+    truth and aiding gives the same outputs, bit for bit."""
+    sc = load("aided_flight")
+    truth, aided = hosts("GGTruth", "truth"), hosts("GGAidedNavigator", "aided")
+    truth.init(scenario="aided_flight")
+    params = dict(navigator_defaults(), filter_interval=0.1, sig0_r=3.0, sig0_v=0.05,
+                  sig0_g=1e-5, sig0_att=1e-4, sig0_w=1e-7, noise_psd=1e-12, resolution=1e-12,
+                  bias_sigma=1e-10, baro_sigma=0.5, gnss_sigma_r=1.5, gnss_sigma_v=0.05,
+                  st_sigma=5.0 * np.pi / 648000.0)
+    aided.init(**{k: v for k, v in params.items()})
+    ref = _aided(params, log=lambda m: None)
+    ts, sensors = TruthStream(sc.truth(H), 0.0, H), AidingSensors(sc.aiding, H)
+    flags_vr = [truth.vr[n] for n in AIDING_FLAGS]
+    for k in range(1200):
+        readings, state = ts.at(k)
+        r, a = truth.get(INPUT_NAMES), truth.get(AIDING_REALS)
+        flags = truth.fmu.getBoolean(flags_vr)
+        sample = sensors.at(k, state)
+        assert r == readings.tolist() and a == list(sample.reals()) and \
+            tuple(flags) == sample.flags()
+        aided.set(INPUT_NAMES + AIDING_REALS, r + a)
+        aided.fmu.setBoolean([aided.vr[n] for n in AIDING_FLAGS], flags)
+        assert aided.step(k * H) == 0 and truth.step(k * H) == 0
+        ref.step(readings.tolist(), H, AidingSample.from_values(a, flags))
+    assert aided.get() == list(ref.outputs())
+    assert aided.get(SIGMAS) == [*ref.sigma()["r_ned"], *ref.sigma()["v_ned"],
+                                 *ref.sigma()["att_ned"]]
+    assert ref.counts["gnss_r"][0] == 11 and not any(m for s, m in aided.log if s >= 2)
+
+
+def test_aided_fmu_state_round_trip_continues_bit_for_bit(hosts):
+    sc = load("aided_flight")
+    aided = hosts("GGAidedNavigator", "aided")
+    aided.init(noise_psd=1e-12, bias_sigma=1e-10)
+    ts, sensors = TruthStream(sc.truth(H), 0.0, H), AidingSensors(sc.aiding, H)
+    flags_vr = [aided.vr[n] for n in AIDING_FLAGS]
+
+    def step(k):
+        readings, state = ts.at(k)
+        s = sensors.at(k, state)
+        aided.set(INPUT_NAMES + AIDING_REALS, readings.tolist() + list(s.reals()))
+        aided.fmu.setBoolean(flags_vr, list(s.flags()))
+        assert aided.step(k * H) == 0
+        return aided.get(OUTPUT_NAMES + SIGMAS)
+
+    for k in range(150):
+        step(k)
+    blob = aided.fmu.serializeFMUstate(aided.fmu.getFMUstate())
+    first = [step(k) for k in range(150, 260)]
+    aided.fmu.setFMUstate(aided.fmu.deSerializeFMUstate(blob))
+    assert [step(k) for k in range(150, 260)] == first
