@@ -146,6 +146,7 @@ def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None
 
         doc["navigator"] = sweep(lambda d, step, n: inprocess.navigator_cost(sc, d, step, n))
         doc["truth"] = sweep(lambda d, step, n: inprocess.truth_cost(sc, d, step, n))
+        doc["aided"] = inprocess.aided_cost(base, h, rep)     # the same run: a ratio
         doc["system"] = sweep(lambda d, step, n: system.side_by_side(fmu_dir, floor, d, step,
                                                                      n, tmp))
 
@@ -172,6 +173,10 @@ def table(doc: dict) -> str:
     L += [f"{'cost':<52}{'value':>14}",
           f"{'navigator step, in-process, 100 Hz [us/sample]':<52}"
           f"{n['base']['us_per_sample']:>14.2f}",
+          f"{'aided navigator step (aided_flight), 100 Hz [us/sample]':<52}"
+          f"{doc['aided']['aided_us_per_step']:>14.2f}",
+          f"{'  ratio aided/navigator, same run':<52}"
+          f"{doc['aided']['ratio_aided_over_navigator']:>14.2f}",
           f"{'truth, streamed from chunks [us/sample]':<52}"
           f"{t['base']['us_per_sample_streamed']:>14.2f}",
           f"{'truth, one vectorised call [us/sample]':<52}"

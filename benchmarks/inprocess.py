@@ -87,3 +87,42 @@ def truth_cost(scenario, duration: float, step: float, repeat: int = 3) -> dict:
     return {"duration_s": duration, "step_s": step, "samples": n,
             "us_per_sample_streamed": 1e6 * best_stream / n,
             "us_per_sample_vectorised": 1e6 * best_vec / m, "vectorised_samples": m}
+
+
+def aided_cost(duration: float, step: float = 0.01, repeat: int = 3,
+               scenario_name: str = "aided_flight") -> dict:
+    """The aided navigator's cost per step against the free navigator's, in the same
+    run on the same readings (best of ``repeat`` each, alternated): baro at 10 Hz,
+    GNSS and star tracker at 1 Hz, the filter at 0.1 s. The ratio is the figure; the
+    absolute times vary with the machine's load."""
+    from ggins import scenario
+    from ggins.aided import AidedNavigator
+    from ggins.aiding import AidingSensors
+
+    sc = scenario.load(scenario_name)
+    truth = sc.truth(step)
+    n = int(round(duration / step))
+    readings, states = _sample_chunked(truth, step, n + 1)
+    rows = readings.tolist()
+    sensors = AidingSensors(sc.aiding, step)
+    samples = [sensors.at(k, states[k]) for k in range(n)]
+    L, e = float(sc.gradiometer.L), sc.gradiometer.errors
+    free = aided = float("inf")
+    for _ in range(repeat):
+        nav = _nav_from_state(states[0], L, sc.omega_e)
+        t0 = time.perf_counter()
+        for k in range(n):
+            nav.step(rows[k], step)
+            nav.outputs()
+        free = min(free, time.perf_counter() - t0)
+        a = AidedNavigator(_nav_from_state(states[0], L, sc.omega_e), sc.aiding,
+                           e.noise_psd, e.resolution, log=lambda msg: None)
+        t0 = time.perf_counter()
+        for k in range(n):
+            a.step(rows[k], step, samples[k])
+            a.outputs()
+            a.sigma()
+        aided = min(aided, time.perf_counter() - t0)
+    return {"scenario": scenario_name, "duration_s": duration, "step_s": step, "samples": n,
+            "navigator_us_per_step": 1e6 * free / n, "aided_us_per_step": 1e6 * aided / n,
+            "ratio_aided_over_navigator": aided / free}
