@@ -404,8 +404,13 @@ def summary(r: AidedRun, outages=()) -> str:
             cells = [f"{name}_{ax} [{unit}]: peak {np.abs(e[:, j]).max():.3e}",
                      f"GNSS valid (t>=60 s) {np.abs(e[settled, j]).max():.3e}"]
             if out.any():
+                inside = np.mean(np.abs(e[out, j]) <= 3 * s[out, j])
                 cells.append(f"outage {np.abs(e[out, j]).max():.3e} "
-                             f"(max |e|/σ {np.max(np.abs(e[out, j]) / s[out, j]):.2f})")
+                             f"(max |e|/σ {np.max(np.abs(e[out, j]) / s[out, j]):.2f}, "
+                             f"{100 * inside:.1f} % inside 3σ)")
+                after = (r.t >= outages[-1][1] + 300.0) & (r.t < outages[-1][1] + 600.0)
+                if after.any():
+                    cells.append(f"5-10 min after it {np.abs(e[after, j]).max():.3e}")
             cells.append(f"end {e[-1, j]:+.3e} (σ {s[-1, j]:.3e})")
             if f is not None:
                 cells.append(f"free-inertial peak {np.abs(f[:, j]).max():.3e}")
