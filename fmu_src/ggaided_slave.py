@@ -34,10 +34,10 @@ from pythonfmu.enums import Fmi2Status
 
 try:  # an exception escaping this module's import would make the instantiation fatal
     import ggins
-    from ggins import fmuslave
+    from ggins import fmunav, fmuslave
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
-    ggins = fmuslave = None
+    ggins = fmunav = fmuslave = None
     _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
 
     class GGSlave(Fmi2Slave):
@@ -97,10 +97,7 @@ def _aided(p, log):
     """ggins.aided.AidedNavigator from the parameters {name: value}."""
     from ggins import aiding
     from ggins.aided import AidedNavigator
-    from ggins.navigator import Navigator
-    vec = lambda k: tuple(p[f"{k}_{a}"] for a in "xyz")  # noqa: E731
-    nav = Navigator(p["L"], p["omega_e"], vec("r0"), vec("v0"), vec("g0"), vec("w0"),
-                    tuple(p[f"q0_{a}"] for a in "wxyz"))
+    nav = fmunav.navigator(p)
     f = aiding.FilterSettings(interval=p["filter_interval"], sigma_r=p["sig0_r"],
                               sigma_v=p["sig0_v"], sigma_g=p["sig0_g"], sigma_att=p["sig0_att"],
                               sigma_w=p["sig0_w"], bias_sigma=p["bias_sigma"],
@@ -128,23 +125,9 @@ class GGAidedNavigator(GGSlave):
         super().__init__(**kwargs)
 
     def _specs(self, info):
-        from ggins import aiding, fmuaiding
-        defaults = info["defaults"]
+        from ggins import fmuaiding
         S = fmuslave.RealSpec
-        specs = [S("L", _P, _FIXED, defaults.get("L", 0.1), "m",
-                   "gradiometer baseline: distance between the two triads of a pair [m], > 0"),
-                 S("omega_e", _P, _FIXED, defaults.get("omega_e", 7.292115e-5), "rad/s",
-                   "Earth rotation rate about ECEF z [rad/s]")]
-        groups = (("r0", "m", "initial position of O, ECEF {a} [m]"),
-                  ("v0", "m/s", "initial velocity of O relative to the Earth, ECEF {a} [m/s]"),
-                  ("g0", "m/s2", "initial gravity (incl. centrifugal) at O, ECEF {a} [m/s2]"),
-                  ("w0", "rad/s", "initial absolute angular rate, body {a} [rad/s]"))
-        for p, unit, text in groups:
-            specs += [S(f"{p}_{a}", _P, _FIXED, defaults[f"{p}_{a}"], unit, text.format(a=a))
-                      for a in "xyz"]
-        specs += [S(f"q0_{a}", _P, _FIXED, defaults[f"q0_{a}"], "1",
-                    f"initial attitude quaternion body->ECEF, component {a} (scalar first; "
-                    "must be unit to 1e-6)") for a in "wxyz"]
+        specs = fmunav.parameter_specs(info["defaults"])
         specs += [S(n, _P, _FIXED, d, u, text) for n, d, u, text in _FILTER]
         specs += [S(n, _I, _CONT, 0.0, "m/s2", fmuslave.reading_description(n)
                     + "; the value at the start of the step") for n in ggins.INPUT_NAMES]
@@ -159,7 +142,6 @@ class GGAidedNavigator(GGSlave):
         specs += [S(n, _O, _CONT, 0.0, u, f"estimated {t} [{u}]") for n, u, t in _ERRORS]
         specs += [S("sig_" + n, _O, _CONT, 0.0, u, f"1-sigma of the estimated {t} [{u}]")
                   for n, u, t in _ERRORS]
-        assert len(aiding.AIDING_REALS) == 11
         return specs
 
     def _attach(self, info):
@@ -199,7 +181,7 @@ class GGAidedNavigator(GGSlave):
         v[self._est0 + n:self._est0 + 2 * n] = sig[:n].tolist()
 
     def _advance(self, current_time, step_size):
-        from ggins.aiding import AidingSample
+        from ggins.aiding import AIDING_REALS, AidingSample
         a = self._aided
         if not (step_size > 0.0 and math.isfinite(step_size)):
             return self._discard(current_time, f"step size {step_size!r} s must be positive "
@@ -210,7 +192,7 @@ class GGAidedNavigator(GGSlave):
         if self._out_of_step(current_time, self._t0 + a.nav.t, step_size):
             return False
         v, i0, a0 = self._rt.v, self._in0, self._a0
-        sample = AidingSample.from_values(v[a0:a0 + 11], self._flags.values)
+        sample = AidingSample.from_values(v[a0:a0 + len(AIDING_REALS)], self._flags.values)
         saved = a.get_state()
         try:
             a.step(v[i0:i0 + 18], step_size, sample)
@@ -241,14 +223,7 @@ class GGAidedNavigator(GGSlave):
     # The aided navigator's part of the FMU state (docs/fmu_state.md): the
     # NavigatorState, the filter (ggins.aided.AidedState) and the Boolean inputs.
     STATE_FIELDS = [] if fmuslave is None else [
-        fmuslave.Field("k", "i", fmuslave.counts(0, 1)),
-        fmuslave.Field("h", "f", fmuslave.counts(0, 1)),
-        fmuslave.Field("x", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("lo", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("hist", "f", fmuslave.counts(0, 6 * 16)),
-        fmuslave.Field("start", "f", range(0, 6 * 12, 12)),
-        fmuslave.Field("report", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("u", "f", fmuslave.counts(0, 12)),
+        *fmunav.STATE_FIELDS,
         fmuslave.Field("P", "f", fmuslave.counts(0, 28 * 28)),
         fmuslave.Field("e", "f", fmuslave.counts(0, 28)),
         fmuslave.Field("bias", "f", fmuslave.counts(0, 12)),
@@ -262,33 +237,25 @@ class GGAidedNavigator(GGSlave):
     def _snapshot(self):
         flags = ("flags", "i", [int(b) for b in self._flags.values])
         if self._aided is None:
-            return [(f.name, f.kind, ()) for f in self.STATE_FIELDS[:-1]] + [flags]
+            return fmunav.snapshot(None) + [(f.name, f.kind, ()) for f in
+                                            self.STATE_FIELDS[len(fmunav.STATE_FIELDS):-1]] + [flags]
         st = self._aided.get_state()
-        k, h, x, lo, hist, start, report, u = st.nav
-        flat = lambda rows: [c for r in rows or () for c in r]  # noqa: E731
-        return [("k", "i", [k]), ("h", "f", [] if h is None else [h]), ("x", "f", x or ()),
-                ("lo", "f", lo or ()), ("hist", "f", flat(hist)), ("start", "f", flat(start)),
-                ("report", "f", report), ("u", "f", u or ()), ("P", "f", st.P),
-                ("e", "f", st.e), ("bias", "f", st.bias), ("F", "f", st.F or ()),
-                ("B", "f", st.B or ()),
-                ("steps", "i", [st.k_lin, st.k_P, st.every or 0]),
-                ("counts", "i", st.counts), flags]
+        return fmunav.snapshot(st.nav) + [
+            ("P", "f", st.P), ("e", "f", st.e), ("bias", "f", st.bias), ("F", "f", st.F or ()),
+            ("B", "f", st.B or ()), ("steps", "i", [st.k_lin, st.k_P, st.every or 0]),
+            ("counts", "i", st.counts), flags]
 
     def _restore(self, f):
         from ggins.aided import AidedState
-        from ggins.navigator import NavigatorState
         flags = [bool(b) for b in f["flags"]]
-        if not f["k"]:
-            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "u", "F", "B")):
-                raise ValueError("navigator fields without a sample count k")
-            aided = None
+        nav = fmunav.state(f)
+        aided = None
+        if nav is None:
+            if f["F"] or f["B"]:
+                raise ValueError("a linearisation without a navigator state")
             if f["P"]:        # built, not stepped: its initial state
                 aided = _aided(self._params(f["values"]), lambda m: self._log(m, "warning"))
         else:
-            rows = lambda v, n: tuple(v[i:i + n] for i in range(0, len(v), n)) or None  # noqa: E731
-            nav = NavigatorState(f["k"][0], f["h"][0] if f["h"] else None, f["x"] or None,
-                                 f["lo"] or None, rows(f["hist"], 16), rows(f["start"], 12) or (),
-                                 f["report"], f["u"] or None).check()
             if len(f["steps"]) != 3:
                 raise ValueError("the filter's step counters are missing")
             k_lin, k_P, every = f["steps"]

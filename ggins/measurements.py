@@ -75,26 +75,28 @@ class BaroAltitude(Measurement):
         return np.array([h - z[0]]), H
 
 
-class GnssPosition(Measurement):
+class _Direct(Measurement):
+    """A measurement of three of the navigator's coordinates (slice ``coords``) that are
+    three states of the filter (slice ``states``) as they are."""
+
+    coords = states = None
+
+    def residual(self, x, z):
+        H = np.zeros((3, em.N_FILTER))
+        H[:, self.states] = np.eye(3)
+        return np.asarray(x[self.coords], float) - np.asarray(z, float), H
+
+
+class GnssPosition(_Direct):
     """GNSS position of O, ECEF [m] (no lever arm: the antenna is taken at O)."""
 
-    name, size, unit = "gnss_r", 3, "m"
-
-    def residual(self, x, z):
-        H = np.zeros((3, em.N_FILTER))
-        H[:, em.DR] = np.eye(3)
-        return np.asarray(x[_R], float) - np.asarray(z, float), H
+    name, size, unit, coords, states = "gnss_r", 3, "m", _R, em.DR
 
 
-class GnssVelocity(Measurement):
+class GnssVelocity(_Direct):
     """GNSS velocity of O relative to the Earth, ECEF axes [m/s]."""
 
-    name, size, unit = "gnss_v", 3, "m/s"
-
-    def residual(self, x, z):
-        H = np.zeros((3, em.N_FILTER))
-        H[:, em.DV] = np.eye(3)
-        return np.asarray(x[_V], float) - np.asarray(z, float), H
+    name, size, unit, coords, states = "gnss_v", 3, "m/s", _V, em.DV
 
 
 class StarTracker(Measurement):
