@@ -401,9 +401,10 @@ def summary(r: AidedRun, outages=()) -> str:
         e, s = r.ned(name)
         f = r.ned(name, free=True)[0] if r.free is not None else None
         for j, ax in enumerate(_AXES):
+            peak = lambda m: np.abs(e[m, j]).max() if m.any() else math.nan  # noqa: E731
             cells = [f"{name}_{ax} [{unit}]: peak {np.abs(e[:, j]).max():.3e}",
-                     f"GNSS valid (t>=60 s) {np.abs(e[settled, j]).max():.3e}"]
-            if out.any():
+                     f"GNSS valid (t>=60 s) {peak(settled):.3e}"]
+            if out.any() and settled.any():
                 inside = np.mean(np.abs(e[out, j]) <= 3 * s[out, j])
                 cells.append(f"outage {np.abs(e[out, j]).max():.3e} "
                              f"(max |e|/σ {np.max(np.abs(e[out, j]) / s[out, j]):.2f}, "

@@ -36,3 +36,11 @@ def test_twenty_runs_of_ten_minutes_are_consistent():
     blo, bhi = res.band(dof=12)
     assert blo < res.bias_nees.mean() < bhi
     assert np.mean(np.abs(res.bias_err / res.bias_sig) < 2.0) > 0.9
+
+
+def test_the_command_refuses_a_scenario_without_aiding(capsys):
+    from ggins.cli import main
+    assert main(["consistency", "flight"]) == 2
+    assert "no [aiding] section" in capsys.readouterr().err
+    assert main(["consistency", "aided_flight", "--runs", "0", "--duration", "2"]) == 0
+    assert "measurements accepted/refused" in capsys.readouterr().out
