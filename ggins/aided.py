@@ -180,19 +180,32 @@ class AidedNavigator:
         ValueError, changing nothing, where Navigator.step would.
         """
         nav = self.nav
-        k = nav.get_state().k
-        if self._every is None:
-            self._every = max(1, int(round(self.aiding.filter.interval / h)))
-        due = self._F is not None and k - self._k_lin >= self._every
-        found = self._measurements(aiding, k, h) if aiding is not NO_AIDING else []
-        if due or found:
-            self._propagate(k, h)
-        if found:
-            self._update(found, k, h)
-        a = readings if self._offset is None else [r + o for r, o in zip(readings, self._offset)]
-        if self._F is None or due:
-            self._linearise(a, k)
-        nav.step(a, h)
+        # Every piece of state is replaced, never changed in place (counts excepted),
+        # so holding the references is a snapshot to go back to if the step fails.
+        kept = (nav.get_state(), self.P, self.e, self.bias, self._offset, self._F, self._B,
+                self._k_lin, self._k_P, self._every, self._cache,
+                {n: list(c) for n, c in self.counts.items()}, len(self.innovations))
+        try:
+            k = kept[0].k
+            if self._every is None:
+                self._every = max(1, int(round(self.aiding.filter.interval / h)))
+            due = self._F is not None and k - self._k_lin >= self._every
+            found = self._measurements(aiding, k, h) if aiding is not NO_AIDING else []
+            if due or found:
+                self._propagate(k, h)
+            if found:
+                self._update(found, k, h)
+            a = readings if self._offset is None else \
+                [r + o for r, o in zip(readings, self._offset)]
+            if self._F is None or due:
+                self._linearise(a, k)
+            nav.step(a, h)
+        except BaseException:
+            nav.set_state(kept[0])
+            (self.P, self.e, self.bias, self._offset, self._F, self._B, self._k_lin,
+             self._k_P, self._every, self._cache, self.counts) = kept[1:-1]
+            del self.innovations[kept[-1]:]
+            raise
 
     def _measurements(self, s: AidingSample, k, h):
         """[(name, z)] of the valid, usable measurements of sample s at step k."""

@@ -170,3 +170,19 @@ def test_aided_run_records_the_true_error_and_the_filter_covariance():
     np.testing.assert_allclose(r.error[0, em.DR], sc.initial_errors.dr_e, atol=1e-9)
     assert r.P[0, 0, 0] == pytest.approx(9.0)
     assert np.all(r.nees("position")[1:] < 30.0)
+
+
+def test_a_refused_step_changes_nothing(flight):
+    """A non-finite reading at a step with aiding: Navigator.step refuses it after the
+    filter has updated and fed back; the aided navigator goes back to where it was."""
+    sc, readings, states, samples = flight
+    _, aided = _pair(sc, states)
+    _run_to(aided, readings, samples, 1000)
+    before = aided.get_state()
+    bad = list(readings[1000])
+    bad[4] = math.nan
+    with pytest.raises(ValueError, match="a2_y"):
+        aided.step(bad, H, samples[1000])
+    assert aided.get_state() == before
+    aided.step(readings[1000], H, samples[1000])        # and it goes on
+    assert aided.counts["gnss_r"][0] == 10
