@@ -403,7 +403,7 @@ def summary(r: AidedRun, outages=()) -> str:
         for j, ax in enumerate(_AXES):
             peak = lambda m: np.abs(e[m, j]).max() if m.any() else math.nan  # noqa: E731
             cells = [f"{name}_{ax} [{unit}]: peak {np.abs(e[:, j]).max():.3e}",
-                     f"GNSS valid (t>=60 s) {peak(settled):.3e}"]
+                     f"outside outages (t>=60 s) {peak(settled):.3e}"]
             if out.any() and settled.any():
                 inside = np.mean(np.abs(e[out, j]) <= 3 * s[out, j])
                 cells.append(f"outage {np.abs(e[out, j]).max():.3e} "
