@@ -186,3 +186,20 @@ def test_a_refused_step_changes_nothing(flight):
     assert aided.get_state() == before
     aided.step(readings[1000], H, samples[1000])        # and it goes on
     assert aided.counts["gnss_r"][0] == 10
+
+
+def test_a_gauss_markov_baro_bias_is_estimated_against_gnss():
+    """aided_flight with a baro bias of 2 m σ (Gauss–Markov, 1 h): after 60 s the
+    filter's baro-bias state (BH, never reset) has found it to within its σ, which
+    GNSS has brought far below the prior."""
+    import dataclasses
+    sc = load("aided_flight")
+    baro = dataclasses.replace(sc.aiding.baro, bias_sigma=2.0, bias_tau=3600.0)
+    sc = dataclasses.replace(sc, aiding=dataclasses.replace(sc.aiding, baro=baro))
+    r = run(sc, duration=60.0, record_every=100)
+    b = em.BH.start
+    err, sig = r.error[:, b], np.sqrt(r.P[:, b, b])
+    # measured: true bias −2.45 m, error −0.135 m at 60 s against σ 0.240 m (prior 2 m)
+    assert abs(r.bias[-1]) > 0.3 and sig[0] == 2.0
+    assert sig[-1] < 0.3 and abs(err[-1]) < 2.0 * sig[-1], (r.bias[-1], err[-1], sig[-1])
+    assert np.all(np.abs(err) < 3.0 * sig)

@@ -110,3 +110,19 @@ def test_aided_fmu_state_round_trip_continues_bit_for_bit(hosts):
     first = [step(k) for k in range(150, 260)]
     aided.fmu.setFMUstate(aided.fmu.deSerializeFMUstate(blob))
     assert [step(k) for k in range(150, 260)] == first
+
+
+def test_ggtruth_parameters_switch_aiding_on(hosts):
+    """The default scenario has no aiding; baro_sigma = 0.5 m adds a 10 Hz baro."""
+    t = hosts("GGTruth", "truth")
+    t.init(baro_sigma=0.5, seed=3)
+    flags, dh = [], []
+    for k in range(200):
+        f = t.fmu.getBoolean([t.vr[n] for n in AIDING_FLAGS])
+        flags.append(f)
+        if f[0]:
+            dh.append(t.get(["baro_h"])[0] - t.get(["h"])[0])
+        t.step(k * H)
+    assert [f[0] for f in flags] == [k % 10 == 0 for k in range(200)]
+    assert not any(f[1] or f[2] for f in flags)
+    assert 0.2 < np.std(dh) < 0.9                 # σ 0.5 m, 20 draws

@@ -44,3 +44,42 @@ def test_the_command_refuses_a_scenario_without_aiding(capsys):
     assert "no [aiding] section" in capsys.readouterr().err
     assert main(["consistency", "aided_flight", "--runs", "0", "--duration", "2"]) == 0
     assert "measurements accepted/refused" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_aided_flight_two_hours():
+    """The claims of docs/aiding.md for aided_flight (2 h, ~6 min): vertical bounded
+    against free-inertial divergence, horizontal bounded while GNSS is valid, inside
+    3σ in the outage, reconverged after it."""
+    from ggins.consistency import run
+    sc = load("aided_flight")
+    r = run(sc, free=True)
+    (a, b), = sc.aiding.gnss.outages
+    out, valid = (r.t >= a) & (r.t < b), (r.t >= 60.0) & ((r.t < a) | (r.t >= b))
+    e, s = r.ned("r")
+    f, _ = r.ned("r", free=True)
+    # measured: vertical 6.95 cm (free-inertial 5.9e6 m); horizontal 0.70, 0.84 m;
+    # in the outage 100 % (N, E) and 99.9 % (D) inside 3σ; 0.27, 0.11 m 5-10 min after
+    assert np.abs(e[valid | out, 2]).max() < 0.1 < 1e6 < np.abs(f[:, 2]).max()
+    assert np.abs(e[valid, :2]).max() < 1.2
+    assert np.all(np.mean(np.abs(e[out]) <= 3 * s[out], axis=0) >= 0.99)
+    after = (r.t >= b + 300.0) & (r.t < b + 600.0)
+    assert np.abs(e[after, :2]).max() < 0.5
+    ratio = np.abs(r.error[-1, 15:27]) / np.sqrt(np.einsum("ii->i", r.P[-1, 15:27, 15:27]))
+    assert ratio.max() < 2.0                       # measured 1.27
+
+
+@pytest.mark.slow
+def test_baro_only_ten_hours():
+    """Vertical bounded over 10 h; the horizontal free-inertial, inside the filter's
+    3σ (~12 min on 2 loaded cores)."""
+    from ggins.consistency import run
+    r = run(load("baro_only"))
+    e, s = r.ned("r")
+    late = r.t >= 60.0
+    # measured: vertical at most 0.19 m after the first minute; horizontal 147 and
+    # 224 m at most, inside 3σ; σ_h 137 and 194 m at 10 h
+    assert np.abs(e[late, 2]).max() < 0.3
+    assert np.all(np.abs(e[late, :2]) <= 3 * s[late, :2])
+    assert np.mean(np.abs(e[late, 2]) <= 3 * s[late, 2]) >= 0.99
+    assert np.all(s[-1, :2] > 50.0)                # nothing observes the horizontal
