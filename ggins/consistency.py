@@ -290,11 +290,13 @@ class ConsistencyResult:
         for j, name in enumerate(BLOCKS):
             lines.append(f"{name:>9} {m[1:, j].mean():10.3f} {m[-1, j]:8.3f} "
                          f"{100 * self.inside()[j]:14.1f}%")
-        lines.append("RMS error / RMS reported sigma (N E D):")
+        lines.append("RMS error, mean reported sigma (RMS error / RMS sigma), N E D:")
         ratio = self.rms_ratio()
         rms = np.sqrt(np.mean(self.err[:, 1:]**2, axis=(0, 1)))
+        mean = self.sig[:, 1:].mean(axis=(0, 1))
         for j, (name, unit, _) in enumerate(CHANNELS):
-            cells = "  ".join(f"{rms[3 * j + i]:.3e} ({ratio[3 * j + i]:.3f})" for i in range(3))
+            cells = "  ".join(f"{rms[3 * j + i]:.3e}, {mean[3 * j + i]:.3e} "
+                              f"({ratio[3 * j + i]:.3f})" for i in range(3))
             lines.append(f"{name:>4} [{unit}]: {cells}")
         b = self.bias_err / self.bias_sig
         lines.append(f"decoded-sample biases at the end: NEES̄ {self.bias_nees.mean():.3f} "
