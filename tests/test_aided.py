@@ -203,3 +203,17 @@ def test_a_gauss_markov_baro_bias_is_estimated_against_gnss():
     assert abs(r.bias[-1]) > 0.3 and sig[0] == 2.0
     assert sig[-1] < 0.3 and abs(err[-1]) < 2.0 * sig[-1], (r.bias[-1], err[-1], sig[-1])
     assert np.all(np.abs(err) < 3.0 * sig)
+
+
+def test_a_decoded_bias_taken_out_of_the_readings_leaves_the_decoded_sample(flight):
+    """D D⁺ = I: the reading offsets the filter applies remove exactly the estimated
+    decoded-sample bias."""
+    sc, readings, states, samples = flight
+    _, aided = _pair(sc, states)
+    nav = aided.nav
+    D, Dp = em.decoding_matrix(nav), em.bias_to_readings(nav)
+    np.testing.assert_allclose(D @ Dp, np.eye(12), atol=1e-12)
+    b = np.random.default_rng(2).normal(0.0, 1e-9, 12)
+    a = np.asarray(readings[0])
+    np.testing.assert_allclose(np.array(nav._decode(list(a - Dp @ b))) - nav._decode(list(a)),
+                               -b, rtol=0, atol=1e-14)
