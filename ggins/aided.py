@@ -13,7 +13,8 @@ Filter state (``ggins.error_model``): δr, δv, δg, φ, δω, the decoded-sampl
 F held over ``FilterSettings.interval`` (0.1 s by default: the baro's rate, and short
 against the fastest change of F, the 7 s attitude wobble of the flight, and against
 the 570 s e-folding of the vertical channel), and to any step where a measurement
-arrives. After the updates of a step the estimate is fed back (closed loop):
+arrives; at the end of each interval it is that of the reported state, between
+interval ends it lags the reported state by less than one interval. After the updates of a step the estimate is fed back (closed loop):
 
 - navigation errors through ``Navigator.correct(−T ê)``, which keeps the multistep
   history consistent;
@@ -200,6 +201,8 @@ class AidedNavigator:
             if self._F is None or due:
                 self._linearise(a, k)
             nav.step(a, h)
+            if k + 1 - self._k_lin >= self._every:
+                self._propagate(k + 1, h)      # P at the reported time at each interval's end
         except BaseException:
             nav.set_state(kept[0])
             (self.P, self.e, self.bias, self._offset, self._F, self._B, self._k_lin,
