@@ -26,10 +26,10 @@ def test_twenty_runs_of_ten_minutes_are_consistent():
     print(res.table())
     lo, hi = res.band()
     m = res.mean_nees()[1:].mean(axis=0)
-    # measured (20 × 600 s, ~7 min on 2 loaded cores): time-mean NEES̄ 2.93 position,
-    # 2.93 velocity, 2.93 attitude in [2.02, 4.17]; 98.7, 98.0, 100 % of the epochs in
-    # the band; RMS error / RMS σ 0.91 … 1.06; bias NEES̄ 13.1 in [9.95, 14.24] (12
-    # states); 94.2 % of the bias components within 2σ
+    # measured (20 × 600 s, 2 min at a load of 2, ~7 min at 7): time-mean NEES̄ 2.92
+    # position, 2.92 velocity, 2.92 attitude in [2.02, 4.17]; 98.8, 98.0, 99.8 % of the
+    # epochs in the band; RMS error / RMS σ 0.91 … 1.06; bias NEES̄ 13.1 in
+    # [9.95, 14.24] (12 states); 94.2 % of the bias components within 2σ
     assert np.all((m > lo) & (m < hi)), m
     assert np.all(res.inside() >= 0.9), res.inside()
     assert np.all(np.abs(res.rms_ratio() - 1.0) < 0.2), res.rms_ratio()
