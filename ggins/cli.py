@@ -7,6 +7,7 @@
     ggins validate [--fmu-dir DIR]
     ggins scenarios
     ggins errors ...
+    ggins consistency SCENARIO [--runs N] [--duration S] [--plot DIR]
 
 Exit status (the same for every subcommand):
 
@@ -311,6 +312,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("errors", help="error analysis: the paper's eqs. 15-16 against the "
                    "nonlinear navigator, on body-parallel axes ('ggins errors --help')",
                    add_help=False)
+    sub.add_parser("consistency", help="NEES/NIS Monte-Carlo of the aided navigator "
+                   "('ggins consistency --help')", add_help=False)
     return p
 
 
@@ -321,6 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if argv and argv[0] == "errors":
             return cmd_errors(argv[1:])
+        if argv and argv[0] == "consistency":          # the aided filter (ggins.consistency)
+            from ggins.consistency import main as consistency_main
+            return consistency_main(argv[1:])
         parser = build_parser()
         try:
             args = parser.parse_args(argv)

@@ -40,7 +40,8 @@ from .scenario import DEFAULT_SCENARIO, shipped_dir
 
 #: modelIdentifier -> slave script file name (in the ggins.fmu_src package).
 SLAVES = {"GGNavigator": "ggnavigator_slave.py", "GGTruth": "ggtruth_slave.py",
-          "GGSensor": "ggsensor_slave.py"}
+          "GGSensor": "ggsensor_slave.py",
+          "GGAidedNavigator": "ggaided_slave.py"}   # the aided navigator (ggins.aided)
 #: System descriptions written beside the FMUs by ``ggins build`` (ggins.systems).
 SYSTEM_FILES = ("OspSystemStructure.xml", "GGSystem.ssp", "GGSystem.fmu")
 #: Default output folder of build_fmu.py / ggins build (git-ignored).
@@ -215,6 +216,7 @@ def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None) -> dic
     infos = {"GGNavigator": {**base, "defaults": defaults,
                              "defaults_from": f"{DEFAULT_SCENARIO} truth state at t = 0"},
              "GGTruth": dict(base), "GGSensor": dict(base)}
+    infos["GGAidedNavigator"] = infos["GGNavigator"]
     run = fmudocs.reference_run(defaults)
     built = {}
     with tempfile.TemporaryDirectory(prefix="ggins_docs_") as tmp:

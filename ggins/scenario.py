@@ -147,6 +147,7 @@ class Scenario:
     initial_errors: InitialErrors
     expect: Expect
     written: RunSettings
+    aiding: Any = None   # ggins.aiding.Aiding of an [aiding] section, else None
 
     @property
     def omega_e(self) -> float:
@@ -297,6 +298,8 @@ def _convert(value: Any, tp: Any, path: str, ctx: _Ctx) -> Any:
     if tp is Any or tp is object:
         return value
     if origin in (typing.Union, types.UnionType):
+        if len([a for a in args if a is not type(None)]) == 1:   # X | None: X's own message
+            return _convert(value, next(a for a in args if a is not type(None)), path, ctx)
         last: ScenarioError | None = None
         for a in args:
             if a is type(None):
@@ -466,7 +469,7 @@ def earth_models() -> dict[str, type]:
 # Loading.
 # --------------------------------------------------------------------------- #
 
-_TOP_TABLES = ("trajectory", "earth", "gradiometer", "initial_errors", "expect")
+_TOP_TABLES = ("trajectory", "earth", "gradiometer", "initial_errors", "expect", "aiding")
 
 
 def description_of(text: str) -> str:
@@ -544,13 +547,17 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
         if bound <= 0:
             raise ctx.error(f"expect.{key}", f"expected a positive bound, got {bound}")
 
+    from ggins.aiding import Aiding
+    aiding = _build(Aiding, _table(doc, "aiding", ctx, False), "aiding", ctx) \
+        if "aiding" in doc else None
+
     if name is None:
         name = Path(source).stem if source and not source.startswith("<") else "scenario"
     return Scenario(name=name, description=description_of(text), source=source, text=text,
                     trajectory=trajectory, field=field, gradiometer=grad,
                     duration=run.duration, step=run.step,
                     record_interval=run.record_interval,
-                    initial_errors=initial, expect=expect, written=run)
+                    initial_errors=initial, expect=expect, written=run, aiding=aiding)
 
 
 def shipped_dir() -> Path:

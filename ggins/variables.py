@@ -39,6 +39,7 @@ UNITS = {
     "m/s2": {"m": 1, "s": -2},
     "rad/s": {"rad": 1, "s": -1},
     "rad/s2": {"rad": 1, "s": -2},
+    "1/s2": {"s": -2},                  # the aided navigator's gradient (S) bias
     "deg": {"rad": 1, "factor": 0.017453292519943295},   # pi/180
     "kg": {"kg": 1},
     "m3/s2": {"m": 3, "s": -2},

@@ -76,7 +76,7 @@ def test_stale_fmus_are_detected(tmp_path, built_fmus):
     d = tmp_path / "f"
     d.mkdir()
     (d / "GGTruth.fmu").write_bytes(b"not an fmu")                       # unreadable build id
-    for model in ("GGNavigator", "GGSensor"):
+    for model in ("GGNavigator", "GGSensor", "GGAidedNavigator"):
         shutil.copy2(built_fmus / f"{model}.fmu", d / f"{model}.fmu")
     assert fmubuild.stale_fmus(d) == ["GGTruth"]
     (d / "GGTruth.fmu").unlink()
@@ -311,7 +311,7 @@ def test_build_and_validate(tmp_path, capsys):
     capsys.readouterr()
     assert run_cli("validate", "--fmu-dir", d) == 0
     out = capsys.readouterr().out
-    assert out.count(": valid") == len(fmubuild.SLAVES) == 3
+    assert out.count(": valid") == len(fmubuild.SLAVES) == 4
 
 
 def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch):

@@ -47,7 +47,8 @@ def test_interface_names_are_the_public_contract(built_fmus):
     assert by(nav, "input") == list(INPUT_NAMES)
     assert by(nav, "output") == list(OUTPUT_NAMES)
     truth = read_model_description(str(built_fmus / "GGTruth.fmu")).modelVariables
-    assert by(truth, "output") == [*INPUT_NAMES, *OUTPUT_NAMES]
+    from ggins.aiding import AIDING_FLAGS, AIDING_REALS
+    assert by(truth, "output") == [*INPUT_NAMES, *OUTPUT_NAMES, *AIDING_REALS, *AIDING_FLAGS]
     params = {v.name: v for v in truth if v.causality == "parameter"}
     assert params["scenario"].type == "String" and params["scenario"].start == "flight"
     assert {"dt", "L", "noise_psd", "resolution", "seed", "bias1_x", "bias6_z"} <= set(params)
