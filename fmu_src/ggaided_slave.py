@@ -133,7 +133,7 @@ class GGAidedNavigator(GGSlave):
                     + "; the value at the start of the step") for n in ggins.INPUT_NAMES]
         specs += fmuaiding.real_specs(_I, _CONT, "at the start of the step, used when its "
                                       "*_valid input is true")
-        specs += fmuslave.state_specs("navigated")
+        specs += fmunav.output_specs(info["defaults"])
         for q, unit, text in (("r", "m", "position"), ("v", "m/s", "velocity"),
                               ("att", "rad", "attitude")):
             specs += [S(f"sig_{q}_{a}", _O, _CONT, 0.0, unit, f"1-sigma of the {text} error, "

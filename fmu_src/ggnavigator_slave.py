@@ -31,10 +31,10 @@ from pythonfmu.enums import Fmi2Status
 
 try:  # an exception escaping this module's import would make the instantiation fatal
     import ggins
-    from ggins import fmuslave, variables
+    from ggins import fmunav, fmuslave, variables
     from ggins.fmuslave import GGSlave
 except Exception as _exc:  # noqa: BLE001
-    ggins = fmuslave = variables = None
+    ggins = fmunav = fmuslave = variables = None
     _NO_GGINS = f"cannot import ggins ({type(_exc).__name__}: {_exc})"
 
     class GGSlave(Fmi2Slave):
@@ -58,14 +58,6 @@ except Exception as _exc:  # noqa: BLE001
         get_string = lambda self, vrs: [""] * len(vrs)
         set_real = set_integer = set_boolean = set_string = lambda self, vrs, values: None
         _fmu_state_from_bytes = staticmethod(lambda blob: {})
-
-
-def _navigator(p):
-    """ggins.navigator.Navigator from the parameters {name: value}."""
-    from ggins.navigator import Navigator
-    vec = lambda k: tuple(p[f"{k}_{a}"] for a in "xyz")  # noqa: E731
-    return Navigator(p["L"], p["omega_e"], vec("r0"), vec("v0"), vec("g0"), vec("w0"),
-                     tuple(p[f"q0_{a}"] for a in "wxyz"))
 
 
 class GGNavigator(GGSlave):
@@ -95,7 +87,7 @@ class GGNavigator(GGSlave):
         if not p["L"] > 0.0:
             return f"parameter L = {p['L']!r} m: the baseline must be > 0"
         try:
-            nav = _navigator(p)
+            nav = fmunav.navigator(p)
             y = nav.outputs()
         except (ValueError, ArithmeticError) as exc:   # overflow of absurd values too
             return f"invalid parameters: {exc}"
@@ -138,40 +130,16 @@ class GGNavigator(GGSlave):
         self._h = step_size
         return True
 
-    # The navigator's part of the FMU state (docs/fmu_state.md): ggins.navigator.NavigatorState
-    # as numbers; all fields empty when no navigator was built.
-    STATE_FIELDS = [] if fmuslave is None else [
-        fmuslave.Field("k", "i", fmuslave.counts(0, 1)),
-        fmuslave.Field("h", "f", fmuslave.counts(0, 1)),
-        fmuslave.Field("x", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("lo", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("hist", "f", fmuslave.counts(0, 6 * 16)),
-        fmuslave.Field("start", "f", range(0, 6 * 12, 12)),
-        fmuslave.Field("report", "f", fmuslave.counts(0, 16)),
-        fmuslave.Field("u", "f", fmuslave.counts(0, 12)),
-    ]
+    # The navigator's part of the FMU state (docs/fmu_state.md), ggins.fmunav's fields.
+    STATE_FIELDS = [] if fmuslave is None else fmunav.STATE_FIELDS
 
     def _snapshot(self):
-        if self._nav is None:
-            return [(f.name, f.kind, ()) for f in self.STATE_FIELDS]
-        k, h, x, lo, hist, start, report, u = self._nav.get_state()
-        flat = lambda rows: [c for r in rows or () for c in r]  # noqa: E731
-        return [("k", "i", [k]), ("h", "f", [] if h is None else [h]), ("x", "f", x or ()),
-                ("lo", "f", lo or ()), ("hist", "f", flat(hist)), ("start", "f", flat(start)),
-                ("report", "f", report), ("u", "f", u or ())]
+        return fmunav.snapshot(None if self._nav is None else self._nav.get_state())
 
     def _restore(self, f):
-        from ggins.navigator import NavigatorState
-        if not f["k"]:
-            if any(f[name] for name in ("h", "x", "lo", "hist", "start", "report", "u")):
-                raise ValueError("navigator fields without a sample count k")
-            nav = None
-        else:
-            rows = lambda v, n: tuple(v[i:i + n] for i in range(0, len(v), n)) or None  # noqa: E731
-            state = NavigatorState(f["k"][0], f["h"][0] if f["h"] else None, f["x"] or None,
-                                   f["lo"] or None, rows(f["hist"], 16), rows(f["start"], 12) or (),
-                                   f["report"], f["u"] or None).check()
-            nav = _navigator(self._params(f["values"]))   # the state's own parameters
+        state, nav = fmunav.state(f), None
+        if state is not None:
+            nav = fmunav.navigator(self._params(f["values"]))   # the state's own parameters
             nav.set_state(state)
             o = self._out0
             if list(nav.outputs()) != list(f["values"][o:o + self._nout]):

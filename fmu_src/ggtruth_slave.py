@@ -44,7 +44,7 @@ import dataclasses
 import math
 import os
 
-from pythonfmu import Fmi2Slave, Integer, String
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, String
 from pythonfmu.enums import Fmi2Status
 
 DEFAULT_SCENARIO = "flight"
@@ -78,6 +78,10 @@ except Exception as _exc:  # noqa: BLE001
         get_string = lambda self, vrs: [""] * len(vrs)
         set_real = set_integer = set_boolean = set_string = lambda self, vrs, values: None
         _fmu_state_from_bytes = staticmethod(lambda blob: {})
+
+
+_P, _O = Fmi2Causality.parameter, Fmi2Causality.output   # of the aiding variables
+_FIXED, _CONT = Fmi2Variability.fixed, Fmi2Variability.continuous
 
 
 class GGTruth(GGSlave):

@@ -5,32 +5,25 @@ GGNavigator's slave writes the same things out and can take them from here.
 """
 from __future__ import annotations
 
-from pythonfmu import Fmi2Causality, Fmi2Variability
+from pythonfmu import Fmi2Causality
 
-from .fmuslave import RealSpec
+from .fmuslave import table_specs
 from .fmustate import Field, counts
 from .navigator import DECODED_SIZE, ORDER, STATE_SIZE, Navigator, NavigatorState
+from .variables import NAVIGATOR
 
-_P, _FIXED = Fmi2Causality.parameter, Fmi2Variability.fixed
+_P = Fmi2Causality.parameter
 
 
 def parameter_specs(defaults: dict) -> list:
-    """RealSpecs of ``L``, ``omega_e``, ``r0_*``, ``v0_*``, ``g0_*``, ``w0_*``, ``q0_*``
-    with the build's defaults (ggins.fmubuild.navigator_defaults)."""
-    specs = [RealSpec("L", _P, _FIXED, defaults.get("L", 0.1), "m",
-                      "gradiometer baseline: distance between the two triads of a pair [m], > 0"),
-             RealSpec("omega_e", _P, _FIXED, defaults.get("omega_e", 7.292115e-5), "rad/s",
-                      "Earth rotation rate about ECEF z [rad/s]")]
-    groups = (("r0", "m", "initial position of O, ECEF {a} [m]"),
-              ("v0", "m/s", "initial velocity of O relative to the Earth, ECEF {a} [m/s]"),
-              ("g0", "m/s2", "initial gravity (incl. centrifugal) at O, ECEF {a} [m/s2]"),
-              ("w0", "rad/s", "initial absolute angular rate, body {a} [rad/s]"))
-    for p, unit, text in groups:
-        specs += [RealSpec(f"{p}_{a}", _P, _FIXED, defaults[f"{p}_{a}"], unit, text.format(a=a))
-                  for a in "xyz"]
-    return specs + [RealSpec(f"q0_{a}", _P, _FIXED, defaults[f"q0_{a}"], "1",
-                             f"initial attitude quaternion body->ECEF, component {a} (scalar "
-                             "first; must be unit to 1e-6)") for a in "wxyz"]
+    """RealSpecs of GGNavigator's parameters ``L`` … ``q0_z`` (the variable table) with
+    the build's defaults (ggins.fmubuild.navigator_defaults)."""
+    return [s for s in table_specs(NAVIGATOR, defaults) if s.causality == _P]
+
+
+def output_specs(defaults: dict) -> list:
+    """RealSpecs of GGNavigator's outputs (ggins.OUTPUT_NAMES, the variable table)."""
+    return [s for s in table_specs(NAVIGATOR, defaults) if s.causality == Fmi2Causality.output]
 
 
 def navigator(p: dict) -> Navigator:

@@ -230,7 +230,10 @@ def test_python_fmus_follow_the_variable_table(built_fmus):
                for v in md.modelVariables]
         want = [(s.name, s.vr, s.causality, s.unit, s.description)
                 for s in model.scalars(fmubuild.navigator_defaults())]
-        assert got == want, model.identifier
+        # GGTruth's aiding variables (ggins.fmuaiding) come after the table's, which keep
+        # their value references; they are not in the table yet.
+        assert got[:len(want)] == want, model.identifier
+        assert model.identifier == "GGTruth" or len(got) == len(want)
 
 
 def test_readme_variable_tables_are_generated_from_the_table():
@@ -841,8 +844,8 @@ def test_without_a_compiler_the_python_fmus_still_build(monkeypatch, tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["ggins: native GGNavigator FMUs not built: no C compiler (cc) on PATH"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "GGNavigator.fmu", "GGNavigator_in.csv", "GGNavigator_ref.csv", "GGNavigator_ref.opt",
-        "GGSensor.fmu", "GGTruth.fmu"]
+        "GGAidedNavigator.fmu", "GGNavigator.fmu", "GGNavigator_in.csv", "GGNavigator_ref.csv",
+        "GGNavigator_ref.opt", "GGSensor.fmu", "GGTruth.fmu"]
     assert fmubuild.navigator_fmu(tmp_path) == tmp_path / "GGNavigator.fmu"
 
 
