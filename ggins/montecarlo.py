@@ -21,7 +21,7 @@ import numpy as np
 
 from .errors.analysis import SimSettings, equatorial_truth, run_navigation
 from .errors.eq16 import CHANNELS, EquatorialCase
-from .errors.linear import LinearModel, body_parallel
+from .errors.linear import CHANNEL_INDEX, LinearModel, body_parallel
 
 #: Root two-sided PSD of the reading noise [m/s²/√Hz] at the seed's resolution: at a
 #: 1 s sample interval each reading has σ = 1e-12 m/s², the seed's 1e-12…1e-14 m/s².
@@ -37,7 +37,8 @@ def _task(case: EquatorialCase, settings: SimSettings, noise_psd: float, seed: i
 
 @dataclass
 class MonteCarloResult:
-    """t (m,) [s]; errors (N, m, 9); sigma (m, 9) linear 1-σ; seeds (N,)."""
+    """t (m,) [s]; errors (N, m, 9); sigma (m, 9) linear 1-σ; seeds (N,); cov (m, 9, 9)
+    the linear covariance of the nine channels (sigma is the root of its diagonal)."""
 
     t: np.ndarray
     errors: np.ndarray
@@ -45,6 +46,7 @@ class MonteCarloResult:
     seeds: np.ndarray
     noise_psd: float
     confidence: float = 0.999
+    cov: np.ndarray | None = None
 
     @property
     def spread(self) -> np.ndarray:
@@ -118,7 +120,8 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
         settings = dataclasses.replace(settings, fmu_dir=settings.fmus(), build_fmus=False)
     base = body_parallel(run_navigation(case, settings))
     lm = LinearModel(equatorial_truth(case, settings.record), settings.duration, settings.record)
-    sigma = lm.channel_std(noise_psd)[::decimate]
+    cov = lm.covariance(noise_psd)[::decimate][:, CHANNEL_INDEX][:, :, CHANNEL_INDEX]
+    sigma = np.sqrt(np.maximum(np.diagonal(cov, axis1=1, axis2=2), 0.0))
     t = lm.t[::decimate]
     seeds = np.arange(first_seed, first_seed + n_runs)
 
@@ -151,4 +154,4 @@ def run_monte_carlo(n_runs: int = 16, noise_psd: float = SEED_NOISE_PSD, duratio
         client.close()
         if cluster is not None:
             cluster.close()
-    return MonteCarloResult(t, np.array(errors), sigma, seeds, noise_psd)
+    return MonteCarloResult(t, np.array(errors), sigma, seeds, noise_psd, cov=cov)

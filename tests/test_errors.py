@@ -247,7 +247,18 @@ def full_period_results():
     return analyse(CASE, SimSettings(duration=PERIOD, step=1.0, backend="direct"))
 
 
+def _assert_every_quantity_noticeable(results):
+    """The condition the comparisons below depend on: every source leaves a noticeable
+    simulated error in each of r, v and g (if the injected errors vanished, nothing
+    would be compared)."""
+    for r in results:
+        for q in "rvg":
+            assert any(r.metrics[ch]["noticeable"] for ch in CHANNELS if ch[0] == q), \
+                (r.source.name, q)
+
+
 def test_linearisation_follows_simulation_within_2_percent(full_period_results):
+    _assert_every_quantity_noticeable(full_period_results)
     for r in full_period_results:
         for ch in CHANNELS:
             m = r.metrics[ch]
@@ -256,9 +267,11 @@ def test_linearisation_follows_simulation_within_2_percent(full_period_results):
 
 
 def test_eq16_departures_are_the_documented_ones(full_period_results):
-    """Eq. 16 against the simulation, as reported in docs/error_analysis.md (measured,
-    not tuned): exact in the cross-track channel, 40 % low in the vertical for δω_y
-    (the inconsistent neglect of w·δv_x), blind to the x–z coupling."""
+    """A regression pin: eq. 16 against the simulation over one Schuler period, at the
+    values this code measured and docs/error_analysis.md reports (not independent of
+    it): exact in the cross-track channel, 40 % low in the vertical for δω_y (the
+    inconsistent neglect of w·δv_x), blind to the x–z coupling. The independent check
+    is the next test."""
     got = {r.source.name: r.metrics for r in full_period_results}
     for name in ("day", "dwz", "dAyx"):
         for ch in ("ry", "vy", "gy"):
@@ -277,6 +290,22 @@ def test_eq16_departures_are_the_documented_ones(full_period_results):
     assert 0.01 < got["dax"]["vx"]["eq16_rel_rms"] < 0.05
 
 
+def test_eq16_vertical_response_to_dwy_against_the_simulation(full_period_results):
+    """Independent of the pin above, by hand for t ≪ 1/ω₀ (ω₀t ≤ 0.07): eq. 16 has
+    δv̇_z = δω_y v₀ and δġ_z = 2ω₀²δv_z, so δg_z ≈ ω₀²R δω_y w t² = g δω_y w t², starting
+    from 0. The complete equations add w δg_x to δġ_z (−ω × δg, with δg_x ≈ g δω_y t),
+    half as much again: the simulated δg_z is (3/2) g δω_y w t². This fixes the sign
+    and size of every δω_y term in eq. 16's δg_z, which the whole-period figures
+    cannot see (its constant term flipped moves them from 0.3997 to 0.3990)."""
+    r = next(r for r in full_period_results if r.source.name == "dwy")
+    j = CHANNELS.index("gz")
+    for t in (30.0, 60.0):
+        i = int(np.flatnonzero(r.t == t)[0])
+        lead = CASE.g * r.source.value * CASE.w * t**2
+        assert r.eq16[i, j] / lead == pytest.approx(1.0, abs=3e-3)   # measured 1.0002, 1.0009
+        assert r.sim[i, j] / lead == pytest.approx(1.5, abs=5e-3)    # measured 1.5003, 1.5015
+
+
 def test_differenced_error_is_step_independent():
     """0.5 s against 1 s over 1000 s: the step does not matter for these slow errors."""
     out = {}
@@ -284,6 +313,8 @@ def test_differenced_error_is_step_independent():
         out[step] = analyse(CASE, SimSettings(duration=1000.0, step=step, record=1.0,
                                               backend="direct"),
                             [source("dwy"), source("daz")])
+    for results in out.values():
+        _assert_every_quantity_noticeable(results)
     for a, b in zip(out[1.0], out[0.5]):
         for j, ch in enumerate(CHANNELS):
             if a.metrics[ch]["noticeable"]:
@@ -294,8 +325,10 @@ def test_differenced_error_is_step_independent():
 
 def test_ggins_errors_short_run(tmp_path, capsys):
     out = tmp_path / "out"
-    rc = cli_main(["--duration", "300", "--backend", "direct", "--out", str(out), "--json"])
+    rc = cli_main(["--duration", "300", "--backend", "direct", "--out", str(out), "--json",
+                   "--no-plot"])
     assert rc == 0
+    assert not list(out.glob("*.png"))
     text = capsys.readouterr().out
     assert "dwy" in text and "eq16 %" in text
     doc = json.loads((out / "errors.json").read_text())
@@ -306,7 +339,11 @@ def test_ggins_errors_short_run(tmp_path, capsys):
         for m in c["channels"].values():
             assert set(m) == {"sim_max", "eq16_max", "linear_max", "eq16_rel_rms", "linear_rel_rms"}
     assert doc["cases"][4]["value"] == 1e-9 and doc["cases"][4]["source"] == "dwy"
-    assert len(list(out.glob("errors_*.png"))) == 9
+    # One PNG per source (two sources here: a figure costs ~0.5 s).
+    plots = tmp_path / "plots"
+    assert cli_main(["--duration", "300", "--backend", "direct", "--out", str(plots),
+                     "--sources", "dwy,daz"]) == 0
+    assert sorted(p.name for p in plots.glob("*.png")) == ["errors_daz.png", "errors_dwy.png"]
 
 
 def test_ggins_errors_through_the_fmus(tmp_path):
@@ -359,12 +396,33 @@ def test_seed_resolution_claims():
 # --------------------------------------------------------------------------- Monte-Carlo
 
 def test_monte_carlo_small():
-    """A few short noisy runs on a 2-worker LocalCluster: spread consistent with σ."""
+    """32 noisy runs of 1000 s on a 2-worker LocalCluster against the linear covariance
+    P of the nine channels, tested whole: S = Σ_runs δxᵀP⁻¹δx is χ²(9N) when P is right.
+    The 99.9 % band of S/9N, [0.75, 1.30], rejects a √2 error in the root PSD (S ×½ or
+    ×2), checked on the same runs. Checked from half the run on: earlier, at this 1 s
+    step, the reported state carries more of the newest samples' noise than the
+    continuous model (S/9N = 1.52 at 250 s; 0.98 at a 0.5 s step)."""
+    from scipy.stats import chi2
+
     from ggins.montecarlo import run_monte_carlo
-    res = run_monte_carlo(n_runs=6, duration=400.0, step=1.0, decimate=50, progress=False)
-    assert res.errors.shape == (6, len(res.t), 9)
+    n = 32
+    res = run_monte_carlo(n_runs=n, duration=1000.0, step=1.0, decimate=50, progress=False)
+    assert res.errors.shape == (n, len(res.t), 9) and res.cov.shape == (len(res.t), 9, 9)
     assert np.all(res.sigma[-1] > 0)
-    assert res.within().all(), res.table()
+    times = [i for i, t in enumerate(res.t) if t in (500.0, 750.0, 1000.0)]
+    assert len(times) == 3
+    assert res.within(times).all(), res.table()
+    lo, hi = chi2.ppf(0.0005, 9 * n), chi2.ppf(0.9995, 9 * n)
+
+    def statistic(i, psd_error=1.0):
+        s = res.sigma[i] * psd_error                 # scaled: P is badly conditioned
+        e, P = res.errors[:, i] / s, res.cov[i] * psd_error**2 / np.outer(s, s)
+        return float(np.einsum("ni,ij,nj->", e, np.linalg.inv(P), e))
+
+    for i in times:
+        assert lo <= statistic(i) <= hi, (res.t[i], statistic(i) / (9 * n))   # measured 0.98-1.05
+        for wrong in (np.sqrt(2.0), 1 / np.sqrt(2.0)):
+            assert not lo <= statistic(i, wrong) <= hi, (res.t[i], wrong)
     # Different seeds really differ.
     assert not np.allclose(res.errors[0], res.errors[1])
 
