@@ -1,10 +1,12 @@
 """System descriptions for other importers (issue 5): OSP / libcosim, SSP, container FMU.
 
 The default system (GGTruth → GGNavigator, 18 connections, 100 Hz, default
-parameters) is run for 60 s by libcosim from ``OspSystemStructure.xml`` and by
-``fmpy.simulate_fmu`` as the container ``GGSystem.fmu``; both must reproduce
-the project master's (``ggins.cosim``) navigation to ≤ 1e-4 m in position.
-All three step Jacobi-style with the reading at t_k set before doStep(t_k).
+parameters) is run for 60 s by libcosim from ``OspSystemStructure.xml`` (and 5 s from
+``GGSystem.ssp``) and by ``fmpy.simulate_fmu`` as the container ``GGSystem.fmu``.
+All of them step the same two FMUs Jacobi-style with the reading at t_k set before
+doStep(t_k), as the project master (``ggins.cosim``) does, and its in-process mode runs
+the same navigator and truth code: so each must reproduce the master's navigation
+bit for bit, not to a tolerance.
 """
 from __future__ import annotations
 
@@ -21,8 +23,8 @@ from ggins import systems
 STEP = 0.01            # [s] 100 Hz
 DURATION = 60.0        # [s]
 N = int(round(DURATION / STEP))
-POS_TOL = 1e-4         # [m] agreement with the project master, issue 5
-NAV_OK = 1e-3          # [m] the navigation itself must be sound (core: ≤ 1e-4 m at 600 s)
+NAV_OK = 4e-7          # [m] the navigation itself is sound: measured 8.6e-8 m (the
+                       # start-up's extrapolated reports; 4.1e-9 m after them)
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +38,7 @@ def system_dir(built_fmus, tmp_path_factory):
     return d
 
 
-@pytest.fixture(scope="module")
-def master(system_dir, tmp_path_factory):
+def _master_run(out, mode, fmu_dir=None):
     """The project master on the default scenario, 60 s, every step recorded.
 
     Returns (t (N+1,), nav position (N+1, 3), truth position (N+1, 3)) [s, m, m].
@@ -46,15 +47,21 @@ def master(system_dir, tmp_path_factory):
     from ggins.results import read_results
 
     sc = scenario.load().with_run(duration=DURATION, step=STEP, record_interval=STEP)
-    out = tmp_path_factory.mktemp("master")
-    run = cosim.run(sc, out, mode="fmu", fmu_dir=system_dir, progress=False)
+    run = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir, progress=False)
     assert run.complete, run.summary
     res = read_results(run.results_path)
     nav = np.column_stack([res[f"nav_r_{a}"] for a in "xyz"])
     tru = np.column_stack([res[f"truth_r_{a}"] for a in "xyz"])
     assert len(res["t"]) == N + 1
-    assert np.linalg.norm(nav - tru, axis=1).max() < NAV_OK
     return res["t"], nav, tru
+
+
+@pytest.fixture(scope="module")
+def master(system_dir, tmp_path_factory):
+    """_master_run through the two FMUs."""
+    t, nav, tru = _master_run(tmp_path_factory.mktemp("master"), "fmu", system_dir)
+    assert np.linalg.norm(nav - tru, axis=1).max() <= NAV_OK
+    return t, nav, tru
 
 
 # --------------------------------------------------------------------------- files
@@ -144,7 +151,7 @@ def test_libcosim_osp_reproduces_master(system_dir, master):
     del ex
     np.testing.assert_allclose(t, t_m[1:], rtol=0, atol=1e-9)
     np.testing.assert_array_equal(tru, tru_m[1:])          # same truth, sample for sample
-    assert np.linalg.norm(nav - nav_m[1:], axis=1).max() <= POS_TOL
+    np.testing.assert_array_equal(nav, nav_m[1:])          # same navigation, bit for bit
 
 
 def test_libcosim_ssp_runs_the_same_system(system_dir, master):
@@ -158,7 +165,7 @@ def test_libcosim_ssp_runs_the_same_system(system_dir, master):
                                       step_size=int(round(STEP * 1e9)))
     _, nav, _ = _libcosim_positions(ex, n)
     del ex
-    assert np.linalg.norm(nav - nav_m[1:n + 1], axis=1).max() <= POS_TOL
+    np.testing.assert_array_equal(nav, nav_m[1:n + 1])
 
 
 def test_container_fmu_reproduces_master(system_dir, master):
@@ -172,7 +179,16 @@ def test_container_fmu_reproduces_master(system_dir, master):
     nav = np.column_stack([r[f"nav.r_{a}"] for a in "xyz"])
     tru = np.column_stack([r[f"truth.r_{a}"] for a in "xyz"])
     np.testing.assert_array_equal(tru, tru_m)
-    assert np.linalg.norm(nav - nav_m, axis=1).max() <= POS_TOL
+    np.testing.assert_array_equal(nav, nav_m)
+
+
+def test_master_in_process_reproduces_the_fmu_path(master, tmp_path):
+    """The FMUs only move values: the master's in-process mode gives the same bits."""
+    t_m, nav_m, tru_m = master
+    t, nav, tru = _master_run(tmp_path, "in-process")
+    np.testing.assert_array_equal(t, t_m)
+    np.testing.assert_array_equal(tru, tru_m)
+    np.testing.assert_array_equal(nav, nav_m)
 
 
 def test_container_forwards_parameters(system_dir):
