@@ -17,6 +17,7 @@ against (issue 6: "the floor").
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
@@ -109,10 +110,11 @@ def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    slaves, vrs = [], []
+    slaves, vrs, unzips = [], [], []
     for path in (truth_fmu, nav_fmu):
         md = read_model_description(str(path))
         unzip = extract(str(path))
+        unzips.append(unzip)
         s = FMU2Slave(guid=md.guid, unzipDirectory=unzip,
                       modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName=Path(path).stem)
@@ -158,6 +160,8 @@ def run_floor(truth_fmu, nav_fmu, n_steps: int, h: float, out_file,
     for s in slaves:
         s.terminate()
         s.freeInstance()
+    for unzip in unzips:
+        shutil.rmtree(unzip, ignore_errors=True)
     return {"steps": n_steps, "wall_s": wall, "steps_per_s": n_steps / wall,
             "us_per_step": 1e6 * wall / n_steps}
 
