@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES
 from ggins.fmubuild import navigator_defaults
+from ggins.navigator import Navigator
 from ggins.scenario import load
 from ggins.truth import TruthStream
 from test_fmu_lifecycle import DISCARD, ERROR, OK, Host
@@ -64,6 +65,26 @@ def _check_step(host, t, h):
 _NAV_PARAMS = list(navigator_defaults())
 
 
+def _in_process(p):
+    """A Navigator with the FMU's parameters p."""
+    vec = lambda name: [p[f"{name}_{a}"] for a in "xyz"]  # noqa: E731
+    return Navigator(p["L"], p["omega_e"], vec("r0"), vec("v0"), vec("g0"), vec("w0"),
+                     [p[f"q0_{a}"] for a in "wxyz"])
+
+
+def _accepts(nav, u):
+    """Whether nav takes the readings u with finite outputs (stepping it), as the FMU must."""
+    saved = nav.get_state()
+    try:
+        nav.step(u, H)
+        if all(math.isfinite(x) for x in nav.outputs()):
+            return True
+    except (ValueError, ArithmeticError):
+        pass
+    nav.set_state(saved)
+    return False
+
+
 @FUZZ
 @given(params=st.dictionaries(st.sampled_from(_NAV_PARAMS), st.one_of(any_float, extreme),
                               max_size=4),
@@ -84,6 +105,7 @@ def test_navigator_survives_anything(nav_host, readings, params, noise, scale, s
     elif refused:   # finite but absurd (e.g. |r0| = 1e141): no geodetic outputs
         assert "non-finite outputs" in refused[0], host.log
         valid = False
+    ref = _in_process(p) if valid else None   # the oracle: the same navigator in process
     for k in range(steps):
         u = [scale * x for x in readings[k]]
         for ch, x in noise:
@@ -92,13 +114,19 @@ def test_navigator_survives_anything(nav_host, readings, params, noise, scale, s
         host.set(INPUT_NAMES, u)
         before = host.get()
         status = _check_step(host, k * H, H)
+        if valid:
+            assert (status == OK) == _accepts(ref, u)
         if status == OK:
             assert valid and all(math.isfinite(x) for x in host.get())
+            assert host.get() == list(ref.outputs())
         else:
             assert host.get() == before
-            if valid:   # retry with the clean reading; it may still be out of range
-                host.set(INPUT_NAMES, [scale * x for x in readings[k]])
-                if _check_step(host, k * H, H) != OK:
+            if valid:   # a clean retry continues, unless out of range in process too
+                clean = [scale * x for x in readings[k]]
+                host.set(INPUT_NAMES, clean)
+                retried = _check_step(host, k * H, H) == OK
+                assert retried == _accepts(ref, clean), (k, host.log)
+                if not retried:
                     break
 
 
