@@ -6,6 +6,7 @@ import sys
 import textwrap
 import warnings
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -92,10 +93,9 @@ def test_stale_fmus_are_detected(built_fmus, tmp_path):
 
 
 def test_build_fmu_script_builds_into_out(tmp_path):
-    root = fmubuild.package_dir().parent
-    script = root / "build_fmu.py"
-    if not script.is_file():
-        pytest.skip("build_fmu.py is part of the source checkout only")
+    # build_fmu.py is beside tests/ in the checkout these tests run from, whether
+    # ggins is installed from it editable or not.
+    script = Path(__file__).resolve().parent.parent / "build_fmu.py"
     r = subprocess.run([sys.executable, str(script), "--out", str(tmp_path), "--no-systems"],
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
