@@ -1,0 +1,282 @@
+"""A standing mutation check: plant each bug of MUTATIONS, one at a time, in a scratch
+copy of the project and run the fast test suite on it. Every one must be caught.
+
+    python tools/mutants.py                  # all of them: the fast suite once each
+    python tools/mutants.py --list           # the list, nothing run
+    python tools/mutants.py coriolis order-4 # only these
+    python tools/mutants.py --first          # stop each run at its first failure
+    python tools/mutants.py order-4 --tests tests/test_navigator.py   # a quick look
+
+First the unmutated copy must pass (otherwise every mutation would look caught).
+Then, for each mutation, the tool prints whether it was caught and by which tests
+(from the run's JUnit report), and at the end a summary. The exit status is 0 only
+when the copy passes unmutated and every mutation is caught; 1 when one got through;
+2 when the list is stale (a mutation's text is not found exactly once).
+
+Each run gets a fresh copy of the project's files in a temp folder (everything but
+.git, virtual environments, build output and caches), laid out as an installed ggins
+(scenarios and slave sources inside the package), with the copy first on PYTHONPATH;
+the copy is removed afterwards. A run takes as long as the fast suite (about a
+minute on 2 cores when the machine is otherwise idle).
+
+Keep the list growing with the code: a mutation is (name, file, old text, new text,
+what it breaks). ``optional=True`` marks one whose file may be absent (skipped, and
+reported, then); the C core's are. ``tests/test_mutants.py`` checks in the fast suite
+that every mutation's text is still found exactly once, and runs the whole check
+(slow-marked).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import NamedTuple
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+class Mutation(NamedTuple):
+    name: str
+    file: str            # path in the project
+    old: str             # must occur exactly once in file
+    new: str
+    description: str
+    optional: bool = False
+
+
+MUTATIONS = [
+    Mutation("coriolis", "ggins/navigator.py",
+             "gx + 2*we*vy\n        dvy = c10*fx + c11*fy + c12*fz + gy - 2*we*vx",
+             "gx - 2*we*vy\n        dvy = c10*fx + c11*fy + c12*fz + gy + 2*we*vx",
+             "the sign of the Coriolis term in v̇ (eq. 3)"),
+    Mutation("am-weight", "ggins/navigator.py",
+             "AM_WEIGHTS = _adams_weights(range(1, 1 - ORDER, -1))  # Adams–Moulton: nodes 1, 0, −1, …\n",
+             "AM_WEIGHTS = _adams_weights(range(1, 1 - ORDER, -1))  # Adams–Moulton: nodes 1, 0, −1, …\n"
+             "AM_WEIGHTS = (AM_WEIGHTS[0] * 1.0001, *AM_WEIGHTS[1:])\n",
+             "the newest Adams–Moulton weight ×1.0001"),
+    Mutation("omega2-in-gdot", "ggins/navigator.py",
+             "        yx = s11*bx + s12*by + s13*bz + wx*wb - ww*bx\n"
+             "        yy = s12*bx + s22*by + s23*bz + wy*wb - ww*by\n"
+             "        yz = s13*bx + s23*by + s33*bz + wz*wb - ww*bz\n",
+             "        yx = s11*bx + s12*by + s13*bz\n"
+             "        yy = s12*bx + s22*by + s23*bz\n"
+             "        yz = s13*bx + s23*by + s33*bz\n",
+             "Ω² dropped from ġ = G v (eqs. 4, 5, 7)"),
+    Mutation("earth-rate-in-gdot", "ggins/navigator.py",
+             "                c00*yx + c01*yy + c02*yz + we2*vx,\n"
+             "                c10*yx + c11*yy + c12*yz + we2*vy,\n",
+             "                c00*yx + c01*yy + c02*yz,\n"
+             "                c10*yx + c11*yy + c12*yz,\n",
+             "Ω'² (the Earth rate's) dropped from ġ"),
+    Mutation("decode-triads", "ggins/gradiometer.py",
+             "    f_o = f.mean(axis=-2)\n",
+             "    f = f[..., [0, 2, 1, 3, 4, 5], :]\n    f_o = f.mean(axis=-2)\n",
+             "triads 2 and 3 swapped in ggins.gradiometer.decode"),
+    Mutation("nav-decode-triads", "ggins/navigator.py",
+             "        k = 1.0 / self.L\n",
+             "        a = (*a[0:3], *a[6:9], *a[3:6], *a[9:18])\n        k = 1.0 / self.L\n",
+             "triads 2 and 3 swapped in Navigator._decode"),
+    Mutation("nav-eq9-sign", "ggins/navigator.py",
+             "0.5 * (m21 - m12), 0.5 * (m02 - m20), 0.5 * (m10 - m01))",
+             "0.5 * (m12 - m21), 0.5 * (m20 - m02), 0.5 * (m01 - m10))",
+             "the sign of ω̇ in Navigator._decode (eq. 9)"),
+    Mutation("order-4", "ggins/navigator.py",
+             "ORDER = 6  # Adams order", "ORDER = 4  # Adams order",
+             "a fourth-order Adams method instead of the sixth"),
+    Mutation("compensation", "ggins/navigator.py",
+             "        los.append((a - (s - bb)) + (b - bb))\n",
+             "        los.append(0.0)\n",
+             "the two-sum compensation of the state update dropped"),
+    Mutation("no-finite-guard", "ggins/navigator.py",
+             "        if not _finite(update[-1]):\n",
+             "        if False:\n",
+             "Navigator.step's check of a non-finite result removed"),
+    Mutation("set-state-report", "ggins/navigator.py",
+             "        (self._k, self._h, self._x, self._lo, self._hist, self._start,\n"
+             "         self._report) = NavigatorState(*state)",
+             "        (self._k, self._h, self._x, self._lo, self._hist, self._start,\n"
+             "         _) = NavigatorState(*state)",
+             "Navigator.set_state keeps the current report instead of the restored one"),
+    Mutation("eq6-wdot-sign", "ggins/gradiometer.py",
+             "+ np.cross(wd, rho) -", "- np.cross(wd, rho) -",
+             "the sign of Ω̇ρ in the readings (eq. 6, truth side)"),
+    Mutation("noise-psd", "ggins/gradiometer.py",
+             "return out * (self.noise_psd / np.sqrt(dt))",
+             "return out * (self.noise_psd * np.sqrt(2.0 / dt))",
+             "reading noise √2 too large for its PSD"),
+    Mutation("eq16-sign", "ggins/errors/eq16.py",
+             "    out[..., 8] = g * (-dw[1] / w0**2 * w - da[2] / g",
+             "    out[..., 8] = g * (dw[1] / w0**2 * w - da[2] / g",
+             "the sign of the constant δω_y term in eq. 16's δg_z"),
+    Mutation("linear-coriolis", "ggins/errors/linear.py",
+             "f + g - np.cross(w + we, v),", "f + g - np.cross(w - we, v),",
+             "the sign of the Earth rate in the linear model's v̇"),
+    Mutation("linear-noise", "ggins/errors/linear.py",
+             "Qu = noise_psd**2 * D @ D.T", "Qu = 2 * noise_psd**2 * D @ D.T",
+             "the linear covariance's noise intensity doubled (a √2 PSD error)"),
+    Mutation("fmu-refuses-after-discard", "fmu_src/ggnavigator_slave.py",
+             "            nav.set_state(saved)\n            return self._discard(current_time, str(exc))\n",
+             "            nav.set_state(saved)\n"
+             "            self._advance = lambda t, h: self._discard(t, 'refusing everything')\n"
+             "            return self._discard(current_time, str(exc))\n",
+             "GGNavigator discards every step after its first discard"),
+    # The C core (native/), once it is in the tree.
+    Mutation("c-coriolis", "native/ggnav_core.c",
+             "gx + 2.0*we*vy;\n    const double dvy = c10*fx + c11*fy + c12*fz + gy - 2.0*we*vx;",
+             "gx - 2.0*we*vy;\n    const double dvy = c10*fx + c11*fy + c12*fz + gy + 2.0*we*vx;",
+             "the sign of the Coriolis term in the C core's v̇", optional=True),
+    Mutation("c-omega2-in-gdot", "native/ggnav_core.c",
+             "s13*bz + wx*wb - ww*bx;", "s13*bz;",
+             "Ω² dropped from the x component of the C core's ġ", optional=True),
+]
+
+_IGNORE = shutil.ignore_patterns(".git", ".venv", "venv", "build", "runs", "__pycache__",
+                                 ".pytest_cache", ".hypothesis", "*.egg-info", "*.fmu")
+
+
+def check_list(mutations=MUTATIONS, root=ROOT):
+    """Problems with the list against the tree at root: a mutation whose text is not
+    found exactly once (its file present), or a required one whose file is absent.
+    Returns (problems, absent optional mutations)."""
+    problems, absent = [], []
+    for m in mutations:
+        path = root / m.file
+        if not path.is_file():
+            if m.optional:
+                absent.append(m)
+            else:
+                problems.append(f"{m.name}: {m.file} does not exist")
+            continue
+        n = path.read_text(encoding="utf-8").count(m.old)
+        if n != 1:
+            problems.append(f"{m.name}: its text occurs {n} times in {m.file}, not once")
+    return problems, absent
+
+
+def scratch_copy(mutation=None, root=ROOT):
+    """A fresh copy of the project at root in a temp folder, mutated, laid out as an
+    installed ggins. Returns its path (the caller removes it)."""
+    dest = Path(tempfile.mkdtemp(prefix="ggins-mutant-")) / "project"
+    shutil.copytree(root, dest, ignore=_IGNORE)
+    if mutation is not None:
+        path = dest / mutation.file
+        path.write_text(path.read_text(encoding="utf-8").replace(mutation.old, mutation.new, 1),
+                        encoding="utf-8")
+    for data, package in (("scenarios", "ggins/scenarios"), ("fmu_src", "ggins/fmu_src")):
+        shutil.copytree(dest / data, dest / package)
+    return dest
+
+
+def env_for(copy):
+    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+    env["PYTHONPATH"] = os.pathsep.join([str(copy), *filter(None, [env.get("PYTHONPATH")])])
+    return env
+
+
+def check_imports(copy):
+    """Refuse to run a copy whose ggins would be imported from anywhere else."""
+    probe = ("import ggins, ggins.scenarios, ggins.fmu_src\n"
+             "for m in (ggins, ggins.scenarios, ggins.fmu_src): print(m.__file__)")
+    r = subprocess.run([sys.executable, "-c", probe], cwd=copy, env=env_for(copy),
+                       capture_output=True, text=True)
+    files = r.stdout.split()
+    if r.returncode != 0 or len(files) != 3 or not all(
+            Path(f).resolve().is_relative_to(copy.resolve()) for f in files):
+        raise RuntimeError(f"the scratch copy's ggins is not the one imported: {r.stdout}{r.stderr}")
+
+
+def failed_tests(junit):
+    """Node ids of the failed or erroring test cases in a JUnit XML report."""
+    out = []
+    for case in ET.parse(junit).getroot().iter("testcase"):
+        if case.find("failure") is not None or case.find("error") is not None:
+            module = case.get("classname", "").replace(".", "/")
+            out.append(f"{module}.py::{case.get('name')}")
+    return out
+
+
+def run_suite(copy, first=False, tests=(), timeout=3600):
+    """The fast suite (or only the test paths in tests) on copy:
+    (passed, failed node ids, seconds, output tail)."""
+    check_imports(copy)
+    junit = copy.parent / "junit.xml"
+    cmd = [sys.executable, "-m", "pytest", "-m", "not slow", "-q", "-p", "no:cacheprovider",
+           f"--junitxml={junit}", *(["-x"] if first else []), *tests]
+    t0 = time.perf_counter()
+    try:
+        r = subprocess.run(cmd, cwd=copy, env=env_for(copy), capture_output=True, text=True,
+                           timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return False, ["(the suite did not finish within the timeout)"], time.perf_counter() - t0, ""
+    seconds = time.perf_counter() - t0
+    tail = "\n".join(r.stdout.splitlines()[-3:])
+    failed = failed_tests(junit) if junit.is_file() else []
+    if r.returncode != 0 and not failed:
+        failed = [f"(pytest exit status {r.returncode} without a failed test: {tail})"]
+    return r.returncode == 0, failed, seconds, tail
+
+
+def _one(mutation, first, tests):
+    copy = scratch_copy(mutation)
+    try:
+        return run_suite(copy, first, tests)
+    finally:
+        shutil.rmtree(copy.parent, ignore_errors=True)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("names", nargs="*", help="run only these mutations")
+    p.add_argument("--list", action="store_true", help="print the list and stop")
+    p.add_argument("--first", action="store_true", help="stop each run at its first failure")
+    p.add_argument("--tests", nargs="+", default=[], metavar="PATH",
+                   help="run only these tests (pytest paths or node ids) instead of the fast suite")
+    args = p.parse_args(argv)
+
+    chosen = [m for m in MUTATIONS if not args.names or m.name in args.names]
+    unknown = set(args.names) - {m.name for m in MUTATIONS}
+    if unknown:
+        p.error(f"unknown mutation(s): {', '.join(sorted(unknown))}")
+    if args.list:
+        for m in chosen:
+            print(f"{m.name:26} {m.file:30} {m.description}")
+        return 0
+    problems, absent = check_list(chosen)
+    if problems:
+        print("The mutation list is stale:\n  " + "\n  ".join(problems))
+        return 2
+    for m in absent:
+        print(f"{m.name}: skipped, {m.file} is not in the tree")
+    chosen = [m for m in chosen if m not in absent]
+
+    ok, failed, seconds, tail = _one(None, False, args.tests)
+    print(f"unmutated: {'passes' if ok else 'FAILS'} ({seconds:.0f} s; {tail.strip()})", flush=True)
+    if not ok:
+        print("  failing: " + ", ".join(failed))
+        return 1
+    missed = []
+    for m in chosen:
+        ok, failed, seconds, _ = _one(m, args.first, args.tests)
+        if ok:
+            missed.append(m.name)
+            print(f"{m.name}: MISSED - {m.description} ({seconds:.0f} s)", flush=True)
+        else:
+            print(f"{m.name}: caught by {len(failed)} test{'s' * (len(failed) != 1)} - "
+                  f"{m.description} ({seconds:.0f} s)", flush=True)
+            for name in failed:
+                print(f"    {name}")
+    print(f"{len(chosen) - len(missed)} of {len(chosen)} mutations caught"
+          + (f"; missed: {', '.join(missed)}" if missed else "")
+          + (f"; {len(absent)} skipped (file absent)" if absent else ""))
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
