@@ -174,6 +174,7 @@ def scratch_copy(mutation=None, root=ROOT):
 
 
 def env_for(copy):
+    """The environment of a run on copy: copy first on PYTHONPATH."""
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     env["PYTHONPATH"] = os.pathsep.join([str(copy), *filter(None, [env.get("PYTHONPATH")])])
     return env
