@@ -8,6 +8,8 @@ copy of the project and run the fast test suite on it. Every one must be caught.
     python tools/mutants.py order-4 --tests tests/test_navigator.py   # a quick look
 
 First the unmutated copy must pass (otherwise every mutation would look caught).
+The suite is the fast one without tests/test_mutants.py (whose list check fails in any
+mutated copy).
 Then, for each mutation, the tool prints whether it was caught and by which tests
 (from the run's JUnit report), and at the end a summary. The exit status is 0 only
 when the copy passes unmutated and every mutation is caught; 1 when one got through;
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -159,17 +162,25 @@ def check_list(mutations=MUTATIONS, root=ROOT):
     return problems, absent
 
 
-def scratch_copy(mutation=None, root=ROOT):
-    """A fresh copy of the project at root in a temp folder, mutated, laid out as an
-    installed ggins. Returns its path (the caller removes it)."""
+def snapshot(root=ROOT):
+    """A plain copy of the project's files at root in a temp folder (its path; the
+    caller removes its parent): what every run of one check starts from, so edits made
+    while the check runs do not reach it."""
     dest = Path(tempfile.mkdtemp(prefix="ggins-mutant-")) / "project"
     shutil.copytree(root, dest, ignore=_IGNORE)
+    return dest
+
+
+def scratch_copy(mutation=None, root=ROOT):
+    """A fresh copy of the project at root in a temp folder, mutated, laid out as an
+    installed ggins. Returns its path (the caller removes its parent)."""
+    dest = snapshot(root)
     if mutation is not None:
         path = dest / mutation.file
         path.write_text(path.read_text(encoding="utf-8").replace(mutation.old, mutation.new, 1),
                         encoding="utf-8")
     for data, package in (("scenarios", "ggins/scenarios"), ("fmu_src", "ggins/fmu_src")):
-        shutil.copytree(dest / data, dest / package)
+        shutil.copytree(dest / data, dest / package, dirs_exist_ok=True)
     return dest
 
 
@@ -207,8 +218,11 @@ def run_suite(copy, first=False, tests=(), timeout=3600):
     (passed, failed node ids, seconds, output tail)."""
     check_imports(copy)
     junit = copy.parent / "junit.xml"
+    # tests/test_mutants.py is left out: in a mutated copy its check that every
+    # mutation's text is still there fails, which would "catch" every mutation.
     cmd = [sys.executable, "-m", "pytest", "-m", "not slow", "-q", "-p", "no:cacheprovider",
-           f"--junitxml={junit}", *(["-x"] if first else []), *tests]
+           "--ignore=tests/test_mutants.py", f"--junitxml={junit}", *(["-x"] if first else []),
+           *tests]
     t0 = time.perf_counter()
     try:
         r = subprocess.run(cmd, cwd=copy, env=env_for(copy), capture_output=True, text=True,
@@ -223,8 +237,8 @@ def run_suite(copy, first=False, tests=(), timeout=3600):
     return r.returncode == 0, failed, seconds, tail
 
 
-def _one(mutation, first, tests):
-    copy = scratch_copy(mutation)
+def _one(mutation, first, tests, root):
+    copy = scratch_copy(mutation, root)
     try:
         return run_suite(copy, first, tests)
     finally:
@@ -256,15 +270,24 @@ def main(argv=None):
     for m in absent:
         print(f"{m.name}: skipped, {m.file} is not in the tree")
     chosen = [m for m in chosen if m not in absent]
+    # A terminated check still kills its test run and removes its copies.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    pristine = snapshot()
+    try:
+        return _check(chosen, absent, args, pristine)
+    finally:
+        shutil.rmtree(pristine.parent, ignore_errors=True)
 
-    ok, failed, seconds, tail = _one(None, False, args.tests)
+
+def _check(chosen, absent, args, pristine):
+    ok, failed, seconds, tail = _one(None, False, args.tests, pristine)
     print(f"unmutated: {'passes' if ok else 'FAILS'} ({seconds:.0f} s; {tail.strip()})", flush=True)
     if not ok:
         print("  failing: " + ", ".join(failed))
         return 1
     missed = []
     for m in chosen:
-        ok, failed, seconds, _ = _one(m, args.first, args.tests)
+        ok, failed, seconds, _ = _one(m, args.first, args.tests, pristine)
         if ok:
             missed.append(m.name)
             print(f"{m.name}: MISSED - {m.description} ({seconds:.0f} s)", flush=True)
