@@ -184,7 +184,7 @@ def test_linearisation_follows_navigator_on_a_manoeuvring_flight():
     dx0[0:3] = dw
     lin = lm.propagate(dx0, lm.input_error(biased))[::10, CHANNEL_INDEX]
     rel = rel_rms(lin, sim)
-    assert np.all(rel < 0.02), dict(zip(CHANNELS, rel))
+    assert np.all(rel <= 1e-3), dict(zip(CHANNELS, rel))     # measured ≤ 1.2e-4 (rz)
 
 
 def test_linear_covariance_of_the_rate_is_a_random_walk(equatorial_model):
@@ -257,13 +257,15 @@ def _assert_every_quantity_noticeable(results):
                 (r.source.name, q)
 
 
-def test_linearisation_follows_simulation_within_2_percent(full_period_results):
+def test_linearisation_follows_simulation_within_0_1_percent(full_period_results):
+    """Every noticeable channel of every source, one Schuler period (the target was
+    2 %; measured ≤ 1.8e-4, dAzx vx)."""
     _assert_every_quantity_noticeable(full_period_results)
     for r in full_period_results:
         for ch in CHANNELS:
             m = r.metrics[ch]
             if m["noticeable"]:
-                assert m["linear_rel_rms"] <= 0.02, (r.source.name, ch, m)
+                assert m["linear_rel_rms"] <= 1e-3, (r.source.name, ch, m)
 
 
 def test_eq16_departures_are_the_documented_ones(full_period_results):
@@ -318,7 +320,8 @@ def test_differenced_error_is_step_independent():
     for a, b in zip(out[1.0], out[0.5]):
         for j, ch in enumerate(CHANNELS):
             if a.metrics[ch]["noticeable"]:
-                assert rel_rms(a.sim[:, j], b.sim[:, j]) < 1e-5, (a.source.name, ch)
+                # measured ≤ 2.6e-9 (dwy gz)
+                assert rel_rms(a.sim[:, j], b.sim[:, j]) <= 1e-8, (a.source.name, ch)
 
 
 # --------------------------------------------------------------------------- CLI
