@@ -402,9 +402,10 @@ def test_monte_carlo_small():
     """32 noisy runs of 1000 s on a 2-worker LocalCluster against the linear covariance
     P of the nine channels, tested whole: S = Σ_runs δxᵀP⁻¹δx is χ²(9N) when P is right.
     The 99.9 % band of S/9N, [0.75, 1.30], rejects a √2 error in the root PSD (S ×½ or
-    ×2), checked on the same runs. Checked from half the run on: earlier, at this 1 s
-    step, the reported state carries more of the newest samples' noise than the
-    continuous model (S/9N = 1.52 at 250 s; 0.98 at a 0.5 s step)."""
+    ×2), checked on the same runs. Checked from half the run on: before, the runs
+    spread more than P says, an effect of the 1 s step (S/9N = 1.52 at 250 s; 0.98 at a
+    0.5 s step), likely the newest samples' noise in the reported (predicted) state,
+    which the continuous model leaves out."""
     from scipy.stats import chi2
 
     from ggins.montecarlo import run_monte_carlo
