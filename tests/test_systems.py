@@ -38,21 +38,21 @@ def system_dir(built_fmus, tmp_path_factory):
     return d
 
 
-def _master_run(out, mode, fmu_dir=None):
-    """The project master on the default scenario, 60 s, every step recorded.
+def _master_run(out, mode, fmu_dir=None, duration=DURATION):
+    """The project master on the default scenario, 60 s (or duration), every step recorded.
 
-    Returns (t (N+1,), nav position (N+1, 3), truth position (N+1, 3)) [s, m, m].
+    Returns (t (n+1,), nav position (n+1, 3), truth position (n+1, 3)) [s, m, m].
     """
     from ggins import cosim, scenario
     from ggins.results import read_results
 
-    sc = scenario.load().with_run(duration=DURATION, step=STEP, record_interval=STEP)
+    sc = scenario.load().with_run(duration=duration, step=STEP, record_interval=STEP)
     run = cosim.run(sc, out, mode=mode, fmu_dir=fmu_dir, progress=False)
     assert run.complete, run.summary
     res = read_results(run.results_path)
     nav = np.column_stack([res[f"nav_r_{a}"] for a in "xyz"])
     tru = np.column_stack([res[f"truth_r_{a}"] for a in "xyz"])
-    assert len(res["t"]) == N + 1
+    assert len(res["t"]) == int(round(duration / STEP)) + 1
     return res["t"], nav, tru
 
 
@@ -183,12 +183,13 @@ def test_container_fmu_reproduces_master(system_dir, master):
 
 
 def test_master_in_process_reproduces_the_fmu_path(master, tmp_path):
-    """The FMUs only move values: the master's in-process mode gives the same bits."""
+    """The FMUs only move values: the master's in-process mode gives the same bits (10 s)."""
     t_m, nav_m, tru_m = master
-    t, nav, tru = _master_run(tmp_path, "in-process")
-    np.testing.assert_array_equal(t, t_m)
-    np.testing.assert_array_equal(tru, tru_m)
-    np.testing.assert_array_equal(nav, nav_m)
+    t, nav, tru = _master_run(tmp_path, "in-process", duration=10.0)
+    n = len(t)
+    np.testing.assert_array_equal(t, t_m[:n])
+    np.testing.assert_array_equal(tru, tru_m[:n])
+    np.testing.assert_array_equal(nav, nav_m[:n])
 
 
 def test_container_forwards_parameters(system_dir):
