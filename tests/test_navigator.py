@@ -207,7 +207,7 @@ def test_navigator_rhs_is_the_linear_models_rhs(w, q, r, v, g, f, m):
     d_b = nav_rhs(x_b, decoded_input(a, L))
     wr = w - we_b
     # Each block against the size of its largest term (rounding only).
-    nw, nr, nv, ng, nf = (np.linalg.norm(x) for x in (w, r, v, g, f))
+    nw, nr, nv, ng, nf = (np.abs(x).sum() for x in (w, r, v, g, f))   # ≥ |x|, no underflow
     blocks = [
         ("ω̇", d_b[0:3], d_e[0:3], np.abs(M).max() + 1.0),
         ("ω̇_e", d_b[3:6], -np.cross(w, we_b), nw * we),
@@ -218,7 +218,7 @@ def test_navigator_rhs_is_the_linear_models_rhs(w, q, r, v, g, f, m):
         ("q̇", d_b[15:19], d_e[3:7], nw + we),
     ]
     for name, lin, navd, scale in blocks:
-        np.testing.assert_allclose(lin, navd, rtol=0, atol=64 * EPS * scale, err_msg=name)
+        np.testing.assert_allclose(lin, navd, rtol=0, atol=64 * EPS * scale + 1e-300, err_msg=name)
 
 
 # --------------------------------------------------------------------------- bad input
