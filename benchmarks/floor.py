@@ -17,6 +17,7 @@ against (issue 6: "the floor").
 
 from __future__ import annotations
 
+import shutil
 import time
 from pathlib import Path
 
