@@ -71,9 +71,9 @@ ACCURACY = {
     # 9.3e-10 m (the position error is that ulp); readings carry ~1e-15 m/s² rounding.
     "paper_equator_300s": Case(EquatorialCruise(), PAPER, 300.0, {
         "position": (9.31e-10, 5e-9),
-        "velocity": (4.00e-13, 2e-12),
+        "velocity": (1.67e-13, 1e-12),
         "gravity": (7.11e-15, 4e-14),
-        "rate": (3.39e-21, 2e-20),
+        "rate": (2.03e-20, 1e-19),
         "attitude": (2.22e-16, 1e-15)}),
     # At rest the readings are constant, so their rounding acts as a bias: at most
     # ulp(9.8 m/s²)/L = 1.8e-14 rad/s² on ω̇, so a rate error ≤ 1.8e-14·t (5.4e-12 rad/s

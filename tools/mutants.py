@@ -102,12 +102,12 @@ MUTATIONS = [
              "Navigator.step's check of a non-finite result removed"),
     Mutation("set-state-report", "ggins/navigator.py",
              "        (self._k, self._h, self._x, self._lo, self._hist, self._start,\n"
-             "         self._report) = NavigatorState(*state)",
+             "         self._report, self._u) = NavigatorState(*state)",
              "        (self._k, self._h, self._x, self._lo, self._hist, self._start,\n"
-             "         _) = NavigatorState(*state)",
+             "         _, self._u) = NavigatorState(*state)",
              "Navigator.set_state keeps the current report instead of the restored one"),
     Mutation("eq6-wdot-sign", "ggins/gradiometer.py",
-             "+ np.cross(wd, rho) -", "- np.cross(wd, rho) -",
+             "+ cross(wd, rho) -", "- cross(wd, rho) -",
              "the sign of Ω̇ρ in the readings (eq. 6, truth side)"),
     Mutation("noise-psd", "ggins/gradiometer.py",
              "return out * (self.noise_psd / np.sqrt(dt))",
