@@ -1,12 +1,12 @@
 """The canonical gravity gradiometer: 18 accelerometers as six triads at ±L/2.
 
-Forward model (truth side), seed eq. 6, for the triad at ρ on body axes:
+Forward model (truth side), eq. 6, for the triad at ρ on body axes:
 
     f(ρ) = a₀ + Ω²ρ + Ω̇ρ − g'(r + ρ)
 
 with the gravitation evaluated at the sensor's own position (not linearised).
-Decoding (navigator side), seed eqs. 7-9: pair differences give
-M = Ω² + Ω̇ − T, the seed's A = −M (eq. 7), and Ω̇ = (M − Mᵀ)/2 (eq. 9).
+Decoding (navigator side), eqs. 7-9: pair differences give
+M = Ω² + Ω̇ − T, the paper's A = −M (eq. 7), and Ω̇ = (M − Mᵀ)/2 (eq. 9).
 The specific force at O is the mean of the six triads.
 """
 import functools
@@ -16,7 +16,7 @@ import numpy as np
 
 from .rotation import cross
 
-#: Unit direction of each triad on body axes, triads 1..6 (seed numbering).
+#: Unit direction of each triad on body axes, triads 1..6 (the paper's numbering).
 TRIAD_DIRECTIONS = np.array([[-1, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]], float)
 
 _NOISE_BLOCK = 4096  # samples per noise block: noise is a pure function of (seed, block)
@@ -43,7 +43,7 @@ class InstrumentErrors:
     bias: (18,) [m/s²]. scale: (18,) scale-factor errors [-], reading × (1 + scale).
     noise_psd: white noise, root two-sided PSD [m/s²/√Hz] (the velocity random walk
     coefficient): each sample has σ = noise_psd / √dt. resolution: quantisation step
-    [m/s²] (the seed's 1e-12…1e-14). baseline_error: the true baseline is
+    [m/s²] (the paper's 1e-12…1e-14). baseline_error: the true baseline is
     L + baseline_error [m] while decoding assumes L. seed: noise seed.
     """
     bias: tuple[float, ...] = field(default_factory=_zeros18)
@@ -91,7 +91,7 @@ class Gradiometer:
             raise ValueError("Gradiometer: L + baseline_error must be positive")
 
     def ideal_readings(self, motion, field):
-        """Exact specific forces (n, 18) [m/s²], seed eq. 6, no instrument errors.
+        """Exact specific forces (n, 18) [m/s²], eq. 6, no instrument errors.
 
         g'(r + ρ) is split as g'(r) + [g'(r + ρ) − g'(r)], the bracket computed as a
         difference (GravityField.offset_differences): the pair differences are ~1e-7 of

@@ -3,7 +3,7 @@
 Every model gives the gravitation g'(r) (attraction only) and its gradient tensor
 T = ∇g' analytically, vectorised over n points r_e (n, 3) [m] in E:
 ``gravitation(r_e) -> (gp_e (n, 3) [m/s²], T_e (n, 3, 3) [s⁻²])``.
-Gravity adds the centrifugal part (seed eqs. 3, 5): g = g' − ω_e×(ω_e×r),
+Gravity adds the centrifugal part (eqs. 3, 5): g = g' − ω_e×(ω_e×r),
 G = ∇g = T − Ω'².
 
 The navigator never uses these: it propagates g from the measured gradient.
@@ -91,10 +91,10 @@ def _point_mass(r_e, p_e, gm, hessian=True):
 
 @dataclass(frozen=True)
 class PointMass:
-    """A homogeneous spherical Earth (the seed's model): g' = −μ r/|r|³.
+    """A homogeneous spherical Earth (the paper's model): g' = −μ r/|r|³.
 
     mu: GM [m³/s²]; radius: the sphere's radius [m], the reference surface for
-    buried anomalies and the seed's R.
+    buried anomalies and the paper's R.
     """
     mu: float = WGS84_GM
     radius: float = 6371e3

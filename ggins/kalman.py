@@ -84,8 +84,9 @@ class Update(NamedTuple):
 
 
 def update(x, P, y, H, R, gate=None) -> Update:
-    """Measurement update of (x (n,), P (n, n)) by y (m,) = H x + ν, ν ~ N(0, R (m, m)). ``gate``: refuse (changing nothing) when the NIS exceeds it
-    (None: ``GATE_THRESHOLDS[m]``; math.inf: never refuse)."""
+    """Measurement update of (x (n,), P (n, n)) by y (m,) = H x + ν, ν ~ N(0, R (m, m)).
+    ``gate``: refuse (changing nothing) when the NIS exceeds it (None:
+    ``GATE_THRESHOLDS[m]``; math.inf: never refuse)."""
     y = np.asarray(y, float)
     H, R = np.atleast_2d(H), np.atleast_2d(R)
     r = y - H @ x                                   # innovation against the estimate

@@ -1,4 +1,4 @@
-"""Noise Monte-Carlo of the seed's equatorial case on dask.distributed, against the
+"""Noise Monte-Carlo of the paper's equatorial case on dask.distributed, against the
 linear covariance of ``ggins.errors.linear``.
 
 N nonlinear runs differ only in the noise seed; each run's error is the difference

@@ -16,7 +16,7 @@ both go through it, so the same kinematics give the same readings bit for bit.
 
 Attitude convention: the local frame n is ENU (east, north, up);
 C_nb = Rz(yaw) · Ry(pitch) · Rx(roll), so with all angles zero the body axes are
-x east, y north, z up (the seed's equatorial case: x along track, z up, y = z × x).
+x east, y north, z up (the paper's equatorial case: x along track, z up, y = z × x).
 C_eb = C_en(lat, lon) · C_nb.
 """
 import math
@@ -151,7 +151,7 @@ def _zero(t):
 
 @dataclass(frozen=True)
 class EquatorialCruise(Trajectory):
-    """The seed's case: constant speed [m/s] eastward along the equator of a sphere
+    """The paper's case: constant speed [m/s] eastward along the equator of a sphere
     of the given radius [m] at zero height; body x along track, z up, y = z × x.
     On a non-rotating Earth ω_b = [0, speed/radius, 0]."""
     speed: float = 100.0

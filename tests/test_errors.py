@@ -1,4 +1,4 @@
-"""Error analysis (seed eqs. 15-16): closed forms, the complete linearisation, the
+"""Error analysis (eqs. 15-16): closed forms, the complete linearisation, the
 injection of instrument errors, the nonlinear runs, the CLI and the noise Monte-Carlo."""
 import json
 
@@ -29,7 +29,7 @@ def rel_rms(model, ref):
 
 @pytest.fixture(scope="module")
 def equatorial_model():
-    """Complete linear model of the seed's case over one Schuler period, h = 1 s."""
+    """Complete linear model of the paper's case over one Schuler period, h = 1 s."""
     return LinearModel(equatorial_truth(CASE, 1.0), round(PERIOD), 1.0)
 
 
@@ -44,7 +44,7 @@ def _nominal_linear(lm, src):
 def test_case_constants():
     assert CASE.g == pytest.approx(9.82025, abs=1e-5)
     assert CASE.w0 == pytest.approx(1.24153e-3, rel=1e-5)
-    assert PERIOD / 60 == pytest.approx(84.35, abs=0.01)          # the seed's ≈ 84.4 min
+    assert PERIOD / 60 == pytest.approx(84.35, abs=0.01)          # the paper's ≈ 84.4 min
     assert CASE.w == pytest.approx(100 / 6371e3)
 
 
@@ -63,7 +63,7 @@ def test_printed_solutions_solve_eq16(src):
 
 
 def test_printed_r0_is_an_integration_constant():
-    """Substituting δr⁰ literally makes δr(0) ≠ δr⁰ whenever η ≠ 0 (physics.md)."""
+    """Substituting δr⁰ literally makes δr(0) ≠ δr⁰ whenever η ≠ 0 (docs/error_analysis.md)."""
     src = source("dax")
     lit = eq16_closed_form([0.0], CASE, **src.eq16_args(), r0_is_initial_value=False)
     assert lit[0, 0] == pytest.approx(-CASE.radius * 1e-6 / CASE.g)   # −R η₁
@@ -382,7 +382,7 @@ def test_json_rel_rms_is_null_for_an_untouched_channel(full_period_results):
 
 # --------------------------------------------------------------------------- resolution
 
-def test_seed_resolution_claims():
+def test_the_papers_resolution_claims():
     for e, eps in ((1e-2, 1e-12), (1e-3, 1e-13), (1e-4, 1e-14)):
         assert required_resolution(e * 1e-9, 0.1) == pytest.approx(eps)
     for t, eps in ((1e-11, 1e-12), (1e-13, 1e-14)):
@@ -445,7 +445,7 @@ def test_monte_carlo_on_an_existing_scheduler():
 
 @pytest.mark.slow
 def test_monte_carlo_full_period_through_fmus(tmp_path):
-    """32 co-simulations through the FMUs over one Schuler period at the seed's
+    """32 co-simulations through the FMUs over one Schuler period at the paper's
     resolution (σ = 1e-12 m/s² per 1-s reading)."""
     from ggins.montecarlo import run_monte_carlo
     res = run_monte_carlo(n_runs=32, step=1.0, backend="fmu", fmu_dir=tmp_path / "fmu",

@@ -1,4 +1,4 @@
-"""Truth trajectories: exact derivatives, orthonormal attitude, the seed's case."""
+"""Truth trajectories: exact derivatives, orthonormal attitude, the paper's case."""
 import numpy as np
 import pytest
 

@@ -129,6 +129,19 @@ MUTATIONS = [
              "            self._advance = lambda t, h: self._discard(t, 'refusing everything')\n"
              "            return self._discard(current_time, str(exc))\n",
              "GGNavigator discards every step after its first discard"),
+    Mutation("sensor-coriolis", "ggins/trajectory.py",
+             "a_e = kin.acc_e + 2.0 * cross(we, kin.v_e)", "a_e = kin.acc_e - 2.0 * cross(we, kin.v_e)",
+             "the sign of the Coriolis term from a vehicle's kinematics to the readings (GGSensor, "
+             "the truth)"),
+    Mutation("state-finite-check", "ggins/fmustate.py",
+             "if kind == \"f\" and f.finite and not all(map(math.isfinite, numbers)):",
+             "if False:", "a serialized FMU state may hold non-finite numbers"),
+    Mutation("kalman-gain-sign", "ggins/kalman.py",
+             "    x = x + K @ r\n", "    x = x - K @ r\n",
+             "the Kalman update moves the estimate away from the measurement"),
+    Mutation("kalman-no-gate", "ggins/kalman.py",
+             "    if not nis <= limit:                            # NaN fails too",
+             "    if nis != nis:", "the χ² gate lets every finite innovation through"),
     # The C core (native/), once it is in the tree.
     Mutation("c-coriolis", "native/ggnav_core.c",
              "gx + 2.0*we*vy;\n    const double dvy = c10*fx + c11*fy + c12*fz + gy - 2.0*we*vx;",

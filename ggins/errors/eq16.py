@@ -1,8 +1,8 @@
-"""The seed's error equations for the equatorial case: eq. 16, its printed closed-form
+"""The paper's error equations for the equatorial case: eq. 16, its printed closed-form
 solutions, the exact (constant-coefficient) linearisation they approximate, and eq. 16
 corrected to first order in w = v₀/R.
 
-The case (seed, after eq. 15): a non-rotating spherical Earth (ω_e = 0), constant
+The case (the paper, after eq. 15): a non-rotating spherical Earth (ω_e = 0), constant
 speed v₀ along the equator, body x along track, z up, y = z × x. On body-parallel
 axes every truth quantity is then constant:
 
@@ -12,7 +12,7 @@ axes every truth quantity is then constant:
 Channels are ordered ``CHANNELS = (rx, ry, rz, vx, vy, vz, gx, gy, gz)`` [m, m/s, m/s²],
 body-parallel axes. Instrument errors are constant: δa [m/s²] (error of the specific
 force f_O), δω [rad/s] (error of the rate, i.e. of its initial value, eq. 12) and δA
-[s⁻²] (error of the seed's A, eq. 7; only its column x enters eq. 16 because v ∥ x).
+[s⁻²] (error of the paper's A, eq. 7; only its column x enters eq. 16 because v ∥ x).
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ CHANNELS = ("rx", "ry", "rz", "vx", "vy", "vz", "gx", "gy", "gz")
 
 @dataclass(frozen=True)
 class EquatorialCase:
-    """The seed's case. Defaults are the values the project analyses."""
+    """The paper's case. Defaults are the values the project analyses."""
 
     mu: float = 3.986004418e14   # m³/s², point-mass Earth (WGS-84 GM)
     radius: float = 6371e3       # m, distance of O from the centre
@@ -70,7 +70,7 @@ def _dA_column(dA):
 
 def eq16_constants(case: EquatorialCase, da=(0, 0, 0), dw=(0, 0, 0), dA=(0, 0, 0),
                    dv0=(0, 0, 0), dg0=(0, 0, 0)):
-    """The seed's ξ₁..₃, η₁..₃ (printed after eq. 16), exactly as printed.
+    """The paper's ξ₁..₃, η₁..₃ (printed after eq. 16), exactly as printed.
 
     dv0, dg0 are the initial errors δv⁰, δg⁰ [m/s, m/s²]. Returns (xi (3,), eta (3,)).
     """
@@ -95,7 +95,7 @@ def eq16_closed_form(t, case: EquatorialCase = EquatorialCase(), da=(0, 0, 0), d
                      r0_is_initial_value=True):
     """The printed solutions of eq. 16 at times t (n,) → errors (n, 9) in CHANNELS order.
 
-    Every term is as printed in the seed. The printed δr⁰ are integration constants,
+    Every term is as printed in the paper. The printed δr⁰ are integration constants,
     not the initial errors: at t = 0 the printed δr_x equals δr_x⁰ − R η₁, δr_y equals
     δr_y⁰ + R η₂ and δr_z equals δr_z⁰ + R η₃/2. With ``r0_is_initial_value=True``
     (the default) dr0 is the initial position error and the constants are chosen so
@@ -156,7 +156,7 @@ def eq16_rhs(case: EquatorialCase, da, dw, dA):
 
 
 def exact_equatorial_rhs(case: EquatorialCase, da, dw, dA):
-    """The complete linearisation of the navigation equations for the seed's case,
+    """The complete linearisation of the navigation equations for the paper's case,
     with no term dropped: ẋ = F x + f for x = CHANNELS (9,), constant coefficients.
 
     Derived by varying (body-parallel, ω_e = 0, δω̇ = 0, δA any):

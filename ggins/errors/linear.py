@@ -1,6 +1,6 @@
 """The complete linearised error model of the navigation equations, for any scenario.
 
-The navigation equations (physics.md first-order form of the seed's eqs. 3, 4, 9-14),
+The navigation equations (the first-order form of the paper's eqs. 3, 4, 9-14, README "The system"),
 state x (19,) on body-parallel axes, inputs u (15,) decoded from the readings:
 
     x = [ω (3) | ω_e (3) | r (3) | v (3) | g (3) | q (4)]     (slices W, WE, R, V, G, Q)

@@ -1,11 +1,11 @@
-"""The instrument errors of the seed's eq. 16 and how each is injected into the system.
+"""The instrument errors of the paper's eq. 16 and how each is injected into the system.
 
-Each source is one constant error of the decoded quantities (seed eqs. 7-9):
+Each source is one constant error of the decoded quantities (eqs. 7-9):
 
     δa  — error of the specific force f_O [m/s²]: a common-mode bias of the same
           size on that axis of all six triads (f_O is their mean; pair differences
           cancel, so A and ω̇ are untouched);
-    δA  — error of the seed's A [s⁻²]: A = −M with M[:, k] = (f_{k+} − f_{k−})/L, so
+    δA  — error of the paper's A [s⁻²]: A = −M with M[:, k] = (f_{k+} − f_{k−})/L, so
           δA_ik = δ is a differential bias −δ·L on pair k, axis i (split ±δL/2, no
           common mode). Off the diagonal the mirror term δA_ki = δ is injected too,
           so δA stays symmetric and eq. 9 sees no angular acceleration;
@@ -61,7 +61,7 @@ class Source:
 
     def realised_bias(self, L: float, readings0) -> np.ndarray:
         """Like ``bias`` but keeping δA exactly symmetric *as realised* in floating
-        point, given the error-free readings (18,) of a steady case (the seed's).
+        point, given the error-free readings (18,) of a steady case (the paper's).
 
         A differential bias of 5e-13 m/s² on a reading of ~9.8 m/s² is rounded to the
         reading's ulp (1.8e-15 m/s²), so the two mirror terms of δA would differ by up
