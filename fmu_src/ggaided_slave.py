@@ -170,10 +170,13 @@ class GGAidedNavigator(GGSlave):
         self._publish()
         return None
 
-    def _publish(self):
+    def _publish(self, y=None):
+        """Outputs, sigmas and instrument errors into the values table; y: the
+        outputs, when the caller has them already."""
         a, v = self._aided, self._rt.v
-        v[self._out0:self._out0 + self._nout] = a.outputs()
-        s = a.sigma()
+        y = a.outputs() if y is None else y
+        v[self._out0:self._out0 + self._nout] = y
+        s = a.sigma(y[16], y[17])
         v[self._sig0:self._sig0 + 9] = [*s["r_ned"], *s["v_ned"], *s["att_ned"]]
         est, sig = a.instrument_errors()
         n = len(_ERRORS)
@@ -183,20 +186,16 @@ class GGAidedNavigator(GGSlave):
     def _advance(self, current_time, step_size):
         from ggins.aiding import AIDING_REALS, AidingSample
         a = self._aided
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            return self._discard(current_time, f"step size {step_size!r} s must be positive "
-                                 "and finite")
-        h = self._h
-        if h is not None and step_size != h and abs(step_size - h) <= 1e-9 * h:
-            step_size = h   # rounding in the host's step arithmetic: the fixed step
-        if self._out_of_step(current_time, self._t0 + a.nav.t, step_size):
+        step_size = self._fixed_step(current_time, step_size, self._h, self._t0 + a.nav.t)
+        if step_size is None:
             return False
         v, i0, a0 = self._rt.v, self._in0, self._a0
         sample = AidingSample.from_values(v[a0:a0 + len(AIDING_REALS)], self._flags.values)
         saved = a.get_state()
         try:
             a.step(v[i0:i0 + 18], step_size, sample)
-            if not fmuslave.all_finite(a.outputs()):
+            y = a.outputs()
+            if not fmuslave.all_finite(y):
                 raise ValueError("the step gives non-finite outputs (readings out of any "
                                  "physical range?)")
         except (ValueError, ArithmeticError, FloatingPointError) as exc:
@@ -205,7 +204,7 @@ class GGAidedNavigator(GGSlave):
         except BaseException:
             a.set_state(saved)
             raise
-        self._publish()
+        self._publish(y)
         self._h = step_size
         return True
 

@@ -101,13 +101,8 @@ class GGNavigator(GGSlave):
 
     def _advance(self, current_time, step_size):
         nav = self._nav
-        if not (step_size > 0.0 and math.isfinite(step_size)):
-            return self._discard(current_time, f"step size {step_size!r} s must be positive "
-                                 "and finite")
-        h = self._h
-        if h is not None and step_size != h and abs(step_size - h) <= 1e-9 * h:
-            step_size = h   # rounding in the host's step arithmetic: the fixed step
-        if self._out_of_step(current_time, self._t0 + nav.t, step_size):
+        step_size = self._fixed_step(current_time, step_size, self._h, self._t0 + nav.t)
+        if step_size is None:
             return False
         v, i0 = self._rt.v, self._in0
         saved = nav.get_state()

@@ -38,6 +38,7 @@ import numpy as np
 from . import error_model as em
 from . import kalman
 from .aiding import NO_AIDING, Aiding, AidingSample
+from .earth import C_en
 from .measurements import BaroAltitude, GnssPosition, GnssVelocity, StarTracker
 from .navigator import ORDER, Navigator, NavigatorState
 
@@ -63,15 +64,6 @@ class AidedState(NamedTuple):
     k_P: int
     every: int | None
     counts: tuple
-
-
-def ned_axes(lat, lon):
-    """C_ne (3, 3): the local-level north, east, down unit vectors on ECEF axes, as
-    columns, at geodetic lat, lon [rad] (so a_ned = C_neᵀ a_e)."""
-    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
-    return np.array([[-sl * co, -so, -cl * co],
-                     [-sl * so, co, -cl * so],
-                     [cl, 0.0, -sl]])
 
 
 def initial_covariance(nav: Navigator, aiding: Aiding) -> np.ndarray:
@@ -299,12 +291,14 @@ class AidedNavigator:
         """The navigator's outputs (19 floats, OUTPUT_NAMES order): the best estimate."""
         return self.nav.outputs()
 
-    def sigma(self):
+    def sigma(self, lat=None, lon=None):
         """1-σ of the navigation errors at the time of the covariance, {name: (3,)}:
         r_ned [m], v_ned [m/s], att_ned [rad] (local level north, east, down at the
-        navigated position), g_e [m/s²], w_b [rad/s]."""
-        lat, lon, _ = self.nav.outputs()[16:19]
-        C = ned_axes(lat, lon)
+        navigated position, whose lat, lon [rad] a caller may pass), g_e [m/s²], w_b
+        [rad/s]."""
+        if lat is None:
+            lat, lon = self.nav.outputs()[16:18]
+        C = C_en(lat, lon)
         P = self.P
         ned = lambda s: np.sqrt(np.maximum(np.diag(C.T @ P[s, s] @ C), 0.0))  # noqa: E731
         diag = np.sqrt(np.maximum(np.diag(P), 0.0))

@@ -148,7 +148,7 @@ class FilterSettings:
 @dataclass(frozen=True)
 class Aiding:
     """The ``[aiding]`` section: the sensors present (None: absent), the filter, and
-    the seed of every sensor's noise."""
+    the random seed of every sensor's noise."""
     baro: Baro | None = None
     gnss: Gnss | None = None
     star_tracker: StarTracker | None = None

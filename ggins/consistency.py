@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import error_model as em
-from .aided import AidedNavigator, initial_covariance, ned_axes
+from .aided import AidedNavigator, initial_covariance
+from .earth import C_en
 from .aiding import AidingSensors
 from .navigator import Navigator
 from .rotation import quat_multiply
@@ -120,7 +121,7 @@ class AidedRun:
         """(error (m, 3), 1-σ (m, 3)) of a CHANNELS name on local-level N, E, D axes at
         the true position; ``free``: the free-inertial error (σ None)."""
         s = dict((c[0], c[2]) for c in CHANNELS)[channel]
-        C = np.array([ned_axes(la, lo) for la, lo in self.truth[:, 16:18]])
+        C = C_en(self.truth[:, 16], self.truth[:, 17])
         if free:
             e = navigation_error(_report(self.free), self.truth)[:, s]
             return np.einsum("tji,tj->ti", C, e), None

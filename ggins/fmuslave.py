@@ -323,6 +323,19 @@ class GGSlave(Fmi2Slave):
                   "discard")
         return False
 
+    def _fixed_step(self, current_time, step_size, h, model_time):
+        """The step to take from current_time: step_size, or the fixed step h when the two
+        differ by the host's rounding only; None (discarded, with a message) for a step
+        that is not positive and finite or a time that is not the model's."""
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            self._discard(current_time, f"step size {step_size!r} s must be positive and finite")
+            return None
+        if h is not None and step_size != h and abs(step_size - h) <= 1e-9 * h:
+            step_size = h   # rounding in the host's step arithmetic: the fixed step
+        if self._out_of_step(current_time, model_time, step_size):
+            return None
+        return step_size
+
     def _out_of_step(self, current_time, expected, step_size):
         """Log and return True unless current_time is the model's time (to a quarter step)."""
         if abs(current_time - expected) <= 0.25 * step_size:
