@@ -1,36 +1,37 @@
-"""The co-simulation master: the truth feeding the navigator, fixed step, Jacobi.
+"""The co-simulation master: a system of FMUs (or their in-process twins), fixed step.
 
-Two interchangeable pairs run through ONE loop (:func:`_loop`):
+A scenario becomes a :class:`RunPlan` (:func:`_plan`), the parts of one of the
+systems of ``ggins.system``, in feedthrough order, the navigator last:
 
-* ``mode="fmu"``: GGTruth.fmu and GGNavigator.fmu on fmpy's low-level API
-  (``fmpy.fmi2.FMU2Slave``). Per step exactly one getReal per FMU and one
-  setReal (navigator inputs), on preallocated value-reference and value
-  buffers; the navigator's 18 inputs are read straight out of the truth's
-  output buffer (no copy).
-* ``mode="in-process"``: ``ggins.truth.TruthStream`` and
-  ``ggins.navigator.Navigator`` with no FMI in between: for tests and
-  benchmarks, and to show the FMU path loses no accuracy.
+* a built-in trajectory: GGTruth ──readings──▶ navigator;
+* a recorded trajectory (``ggins.external.Recorded``) or a vehicle FMU
+  (``ggins.vehicle.VehicleFMU``): source ──kinematics──▶ GGSensor ──readings──▶
+  navigator, the recorded one played back by the master row by row.
 
-Jacobi semantics, standard FMI: at t_k every output is read (truth readings
-and true state at t_k, navigator state at t_k), the readings are set as the
-navigator's inputs (the reading at t_k, eq. 6 of Tsai 1998), then both FMUs step
-from t_k to t_k + h. The navigator's initial-state parameters are the truth's state
-after initialisation plus the scenario's injected errors
-(:func:`initial_nav_parameters`).
+``mode="fmu"`` drives the FMUs through ``ggins.fmiclient`` (FMI 2.0, or 3.0 for a
+navigator that is), one getReal and at most one setReal per FMU and step on buffers
+allocated once, inputs read in place from their source's output buffer.
+``mode="in-process"`` runs ``ggins.truth.TruthStream`` and ``ggins.navigator.Navigator``
+with no FMI in between: for tests and benchmarks, and to show the FMUs lose nothing.
 
-Every step's truth and navigation state goes to a
-:class:`ggins.results.ResultsWriter`: peaks and finals over every step, rows
-written every ``record_every`` steps, streamed in batches (memory flat in
-duration). Ctrl-C stops cleanly between steps and leaves a marked partial
-file (status ``"interrupted"``). The sidecar ``results.json`` records the
-scenario, the settings, the versions, the statistics and the ``[expect]``
-verdict (:meth:`RunResult.verdict`).
+Each step (:func:`_loop`): at t_k every part, in feedthrough order, has its inputs set
+from outputs already read at t_k, then its outputs read; then all step from t_k to
+t_k + h. So the navigator gets the reading at t_k for its step from t_k (eq. 6 of Tsai
+1998 at t_k, the standard semantics) whether GGTruth or GGSensor makes it: no step of
+lag. For GGTruth → navigator this is the Jacobi order of any FMI master. The
+navigator's initial-state parameters are the true state after initialisation plus
+the scenario's injected errors (:func:`initial_nav_parameters`).
+
+Every step's true and navigation state goes to a :class:`ggins.results.ResultsWriter`:
+peaks and finals over every step, rows written every ``record_every`` steps, streamed
+in batches (memory flat in duration). Ctrl-C stops cleanly between steps and leaves a
+marked partial file (status ``"interrupted"``). The sidecar ``results.json`` records
+the scenario, the settings, the versions, the statistics and the ``[expect]`` verdict
+(:meth:`RunResult.verdict`).
 """
 
 from __future__ import annotations
 
-import contextlib
-import ctypes
 import dataclasses
 import math
 import platform
@@ -40,7 +41,6 @@ import sys
 import tempfile
 import threading
 import time
-from collections import deque
 from pathlib import Path
 from typing import Callable
 
@@ -49,9 +49,13 @@ import numpy as np
 from ggins import INPUT_NAMES, OUTPUT_NAMES, __version__, timegrid
 from ggins.channels import EXPECT_CHANNEL
 from ggins.results import STARTUP_REPORTS, ResultsWriter, Summary, write_sidecar
+from ggins.fmiclient import FMIError, Slave
+from ggins.fmubuild import navigator_fmu
 from ggins.rotation import quat_multiply
 from ggins.scenario import InitialErrors, Scenario
-from ggins.fmubuild import navigator_fmu
+from ggins.sensor import GRAVITY_NAMES, KINEMATIC_NAMES
+from ggins.sensor import parameters_of as sensor_parameters_of
+from ggins.system import NAV, RECORDED, SENSOR, TRUTH, VEHICLE, sensor_system, truth_system
 from ggins.variables import NAV_INIT_NAMES  # initial-state parameters, OUTPUT_NAMES order
 
 
@@ -192,18 +196,91 @@ def initial_nav_parameters(state, errors: InitialErrors) -> dict[str, float]:
 
 
 # --------------------------------------------------------------------------- #
-# The in-process pair.
+# The parts of a run: one per component of the system, an FMU or in process.
+# Each has ``out`` (its outputs at the current step, refilled in place),
+# ``exchange()`` (set its inputs from the part it is connected to, then read its
+# outputs: the order a feedthrough component needs), ``step(t, h)`` and ``close()``.
 # --------------------------------------------------------------------------- #
 
+class _FMUPart:
+    """A component that is an FMU (``ggins.fmiclient.Slave``): one setReal of its
+    inputs and one getReal of its outputs per exchange."""
+
+    def __init__(self, slave, outputs, inputs=(), cleanup=None):
+        self.slave, self.name, self.outputs = slave, slave.name, tuple(outputs)
+        self._out = slave.outputs(outputs)
+        self.out = self._out.values
+        self._in = slave.inputs(inputs) if inputs else None
+        self._from = None
+        self._cleanup = cleanup
+
+    def connect(self, source, offset: int = 0) -> None:
+        if isinstance(source, _FMUPart):          # shared memory: no copy
+            self._in.connect(source._out, offset)
+        else:
+            self._from = source.out[offset:offset + self._in.n]
+
+    def exchange(self) -> None:
+        if self._in is not None:
+            self._in.write(self._from)
+        self._out.read()
+
+    def step(self, t: float, h: float) -> None:
+        self.slave.step(t, h)
+
+    def close(self) -> None:
+        self.slave.close()
+        if self._cleanup is not None:
+            self._cleanup()
+
+
 class _InProcessTruth:
+    """GGTruth without FMI: ``out`` is the 18 readings, then the 19 true states."""
+
+    name, outputs = TRUTH, INPUT_NAMES + OUTPUT_NAMES
+
     def __init__(self, scenario: Scenario, h: float, chunk: int = 1000):
         from ggins.truth import TruthStream
         self._stream = TruthStream(scenario.truth(h), 0.0, h, chunk)
         self._k = 0
+        self.out = np.empty(len(INPUT_NAMES) + len(OUTPUT_NAMES))
 
     def read(self):
         """(readings (18,), state (19,)) at the current step."""
         return self._stream.at(self._k)
+
+    def exchange(self) -> None:
+        y, x = self.read()
+        self.out[:len(INPUT_NAMES)], self.out[len(INPUT_NAMES):] = y, x
+
+    def step(self, t: float, h: float) -> None:
+        self._k += 1
+
+    def close(self) -> None:
+        pass
+
+
+class _Playback:
+    """A recorded trajectory played back as a source: ``out`` is its kinematic state
+    at the current step (sensor.KINEMATIC_NAMES order), taken ``chunk`` rows at a time."""
+
+    outputs = KINEMATIC_NAMES
+
+    def __init__(self, name: str, trajectory, omega_e: float, h: float, chunk: int = 1000):
+        self.name, self._trajectory, self._omega_e = name, trajectory, omega_e
+        self._h, self._chunk = h, chunk
+        self._k, self._start, self._rows = 0, None, None
+        self.out = np.empty(len(KINEMATIC_NAMES))
+
+    def exchange(self) -> None:
+        k = self._k
+        if self._start is None or not self._start <= k < self._start + self._chunk:
+            self._start = k - k % self._chunk
+            t = timegrid.times(np.arange(self._start, self._start + self._chunk), self._h)
+            kin = self._trajectory.kinematics(t, self._omega_e)
+            self._rows = np.column_stack([kin.r_e, kin.v_e, kin.acc_e, kin.q_eb, kin.w_b,
+                                          kin.dw_b])
+        self.out[:] = self._rows[k - self._start]
 
     def step(self, t: float, h: float) -> None:
         self._k += 1
@@ -213,19 +290,23 @@ class _InProcessTruth:
 
 
 class _InProcessNav:
-    def __init__(self, scenario: Scenario, init: dict[str, float]):
+    """The navigator without FMI (``ggins.navigator.Navigator``)."""
+
+    name, outputs = NAV, OUTPUT_NAMES
+
+    def __init__(self, L: float, omega_e: float, init: dict[str, float]):
         from ggins.navigator import Navigator
         v = [init[n] for n in NAV_INIT_NAMES]
-        self._nav = Navigator(L=scenario.gradiometer.L, omega_e=scenario.omega_e,
-                              r0_e=v[0:3], v0_e=v[3:6], g0_e=v[6:9], w0_b=v[9:12],
-                              q0_eb=v[12:16])
+        self._nav = Navigator(L=L, omega_e=omega_e, r0_e=v[0:3], v0_e=v[3:6], g0_e=v[6:9],
+                              w0_b=v[9:12], q0_eb=v[12:16])
         self._u = None
+        self.out = np.empty(len(OUTPUT_NAMES))
 
-    def read(self):
-        return self._nav.outputs()
+    def connect(self, source, offset: int = 0) -> None:
+        self._u = source.out[offset:offset + len(INPUT_NAMES)]
 
-    def set_inputs(self, readings) -> None:
-        self._u = readings
+    def exchange(self) -> None:
+        self.out[:] = self._nav.outputs()
 
     def step(self, t: float, h: float) -> None:
         try:
@@ -237,193 +318,139 @@ class _InProcessNav:
         pass
 
 
+def _sensor_truth(source, sensor):
+    """The true state (19, OUTPUT_NAMES order) of a source → GGSensor system: the
+    source's kinematic state and GGSensor's gravity at O, computed as GGTruth does."""
+    from ggins.earth import ecef_to_geodetic
+    x = np.empty(len(OUTPUT_NAMES))
+    g = len(INPUT_NAMES)
+
+    def state():
+        u = source.out
+        q = u[9:13][None, :]
+        x[0:6] = u[0:6]                                  # r_e, v_e
+        x[6:9] = sensor.out[g:g + 3]                     # g_e, eq. 3
+        x[9:12] = u[13:16]                               # w_b
+        x[12:16] = (q / np.linalg.norm(q, axis=-1, keepdims=True))[0]
+        x[16:19] = np.concatenate(ecef_to_geodetic(u[None, 0:3]))
+        return x
+    return state
+
+
 # --------------------------------------------------------------------------- #
-# The FMU pair (fmpy low-level API).
+# The plan of a run, and the loop that carries it out.
 # --------------------------------------------------------------------------- #
 
-class _Slave:
-    """One FMU instance on fmpy's FMU2Slave with preallocated buffers."""
+@dataclasses.dataclass
+class RunPlan:
+    """What the loop needs: the parts in feedthrough order (the navigator last), the
+    function giving the true state at the current step, the step and the count."""
 
-    def __init__(self, fmu_path: Path, instance_name: str, outputs: tuple[str, ...],
-                 inputs: tuple[str, ...] = ()):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+    parts: list
+    truth_state: Callable[[], np.ndarray]
+    h: float
+    n_steps: int
 
-        self.name = instance_name
-        self.path = Path(fmu_path)
-        self.log: deque[str] = deque(maxlen=50)
-        self._fmu = None
-        self._instantiated = False
-        self._unzip = None
-        try:
-            md = read_model_description(str(self.path))
-        except Exception as exc:
-            raise CosimError(f"{self.path}: not a readable FMU: {exc}") from None
-        self.vars = {v.name: v for v in md.modelVariables}
-        for name in (*outputs, *inputs):
-            if name not in self.vars:
-                raise CosimError(f"{self.path.name}: no variable named {name!r}")
-        self._unzip = tempfile.mkdtemp(prefix=f"ggins-{instance_name}-")
-        extract(str(self.path), self._unzip)
-        try:
-            self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip,
-                                  modelIdentifier=md.coSimulation.modelIdentifier,
-                                  instanceName=instance_name)
-            self._callbacks = self._make_callbacks()
-            self._fmu.instantiate(callbacks=self._callbacks, loggingOn=True)
-        except Exception as exc:
-            self.close()
-            raise CosimError(f"{self.path.name}: cannot instantiate: {exc}"
-                             + (f" -- FMU log: {'; '.join(self.log)}" if self.log else "")) \
-                from None
-        self._instantiated = True
-        vr_t = ctypes.c_uint
-        self._out_vr = (vr_t * len(outputs))(*(self.vars[n].valueReference for n in outputs))
-        self._out_n = len(outputs)
-        self.out_buf = (ctypes.c_double * len(outputs))()
-        self.out = np.ctypeslib.as_array(self.out_buf)     # a view on out_buf
-        self._in_vr = (vr_t * len(inputs))(*(self.vars[n].valueReference for n in inputs))
-        self._in_n = len(inputs)
-        self._in_ptr = None
-
-    def _make_callbacks(self):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-        labels = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
-        log = self.log
-
-        def logger(component, instance, status, category, message):
-            text = message.decode("utf-8", "replace") if message else ""
-            label = labels[status] if 0 <= status < len(labels) else str(status)
-            log.append(f"[{label}] {text}")
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        try:
-            from fmpy.logging import addLoggerProxy
-            addLoggerProxy(ctypes.byref(cb))
-        except Exception:   # the proxy only formats variadic messages
-            pass
-        return cb
-
-    def _fail(self, what: str, exc: Exception) -> CosimError:
-        tail = "; ".join(list(self.log)[-5:])
-        return CosimError(f"{self.name} ({self.path.name}): {what} failed: {exc}"
-                          + (f" -- FMU log: {tail}" if tail else ""))
-
-    def initialise(self, parameters: dict[str, object]) -> None:
-        """setupExperiment(0), set parameters, enter/exit initialisation mode."""
-        f = self._fmu
-        try:
-            f.setupExperiment(startTime=0.0)
-            reals = [(self.vars[k].valueReference, float(v)) for k, v in parameters.items()
-                     if self.vars[k].type == "Real"]
-            strings = [(self.vars[k].valueReference, str(v)) for k, v in parameters.items()
-                       if self.vars[k].type == "String"]
-            ints = [(self.vars[k].valueReference, int(v)) for k, v in parameters.items()
-                    if self.vars[k].type in ("Integer", "Enumeration")]
-            bools = [(self.vars[k].valueReference, bool(v)) for k, v in parameters.items()
-                     if self.vars[k].type == "Boolean"]
-            if reals:
-                f.setReal(*zip(*reals))
-            if strings:
-                f.setString([vr for vr, _ in strings], [s for _, s in strings])
-            if ints:
-                f.setInteger(*zip(*ints))
-            if bools:
-                f.setBoolean(*zip(*bools))
-            f.enterInitializationMode()
-            f.exitInitializationMode()
-        except KeyError as exc:
-            raise CosimError(f"{self.path.name}: no parameter named {exc.args[0]!r}") from None
-        except Exception as exc:
-            raise self._fail("initialisation", exc) from None
-
-    def connect_inputs(self, source_buf, offset: int = 0) -> None:
-        """Take this FMU's inputs from ``source_buf[offset:offset+n]`` (ctypes doubles)."""
-        # An array sharing the source's memory (and keeping the source alive).
-        self._in_ptr = (ctypes.c_double * self._in_n).from_buffer(
-            source_buf, offset * ctypes.sizeof(ctypes.c_double))
-
-    def read(self):
-        """getReal of the outputs into ``out`` (one FMI call)."""
-        try:
-            self._fmu.fmi2GetReal(self._fmu.component, self._out_vr, self._out_n, self.out_buf)
-        except Exception as exc:
-            raise self._fail("fmi2GetReal", exc) from None
-        return self.out
-
-    def set_inputs(self, _readings=None) -> None:
-        """setReal of the inputs from the connected buffer (one FMI call); the
-        argument, which the in-process navigator takes, is not needed."""
-        try:
-            self._fmu.fmi2SetReal(self._fmu.component, self._in_vr, self._in_n, self._in_ptr)
-        except Exception as exc:
-            raise self._fail("fmi2SetReal", exc) from None
-
-    def step(self, t: float, h: float) -> None:
-        try:
-            self._fmu.fmi2DoStep(self._fmu.component, t, h, 1)
-        except Exception as exc:
-            raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
-
-    def close(self) -> None:
-        """terminate, freeInstance (unloads the library), remove the unzipped copy."""
-        if self._instantiated:
-            with contextlib.suppress(Exception):
-                self._fmu.terminate()
-            with contextlib.suppress(Exception):
-                self._fmu.freeInstance()
-            self._instantiated = False
-        if self._unzip:
-            shutil.rmtree(self._unzip, ignore_errors=True)
-            self._unzip = None
+    @property
+    def nav(self):
+        return self.parts[-1]
 
 
-class _FMUTruth:
-    def __init__(self, fmu_path: Path, scenario: Scenario, h: float):
-        self.slave = _Slave(fmu_path, "truth", INPUT_NAMES + OUTPUT_NAMES)
-        # The exact scenario text goes to the FMU as a file of its own.
-        self._tmp = tempfile.mkdtemp(prefix="ggins-scenario-")
-        path = Path(self._tmp) / f"{scenario.name}.toml"
-        path.write_text(scenario.text, encoding="utf-8")
-        try:
-            self.slave.initialise(truth_parameters(self.slave.vars, path, h, fmu_path))
-        except BaseException:
-            self.close()
-            raise
-        # Views on the output buffer, which every getReal refills in place.
+def _connect(connections, parts: dict) -> None:
+    """Wire each part's inputs to its source's outputs (one contiguous block each)."""
+    for c in connections:
+        src, dst = parts[c.source], parts[c.target]
+        names = src.outputs
+        offset = names.index(c.variables[0])
+        if tuple(names[offset:offset + len(c.variables)]) != tuple(c.variables):
+            raise CosimError(f"{c.source} -> {c.target}: the connected outputs are not "
+                             "one block")
+        dst.connect(src, offset)
+
+
+def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | None,
+          truth_chunk: int, opened: list):
+    """The run plan of a scenario, its parts opened (into ``opened``, to be closed by the
+    caller) and initialised; returns (plan, the navigator used)."""
+    h = float(scenario.step)
+    kind = _motion_kind(scenario)
+    fmu = mode == "fmu"
+    if kind == "vehicle" and not fmu:
+        raise CosimError(f"{scenario.name}: the motion is a vehicle FMU; run it through "
+                         "the FMUs (without --in-process)")
+    nav_fmu = navigator_fmu(fmu_dir, navigator) if fmu else None
+
+    def slave(path, name, outputs, inputs=(), parameters=None, enter_only=False):
+        part = _FMUPart(Slave(path, name), outputs, inputs)
+        opened.append(part)
+        (part.slave.enter_initialisation if enter_only else part.slave.initialise)(
+            parameters or {})
+        return part
+
+    if kind == "truth":                                  # GGTruth -> navigator
+        system = truth_system(fmu_dir / "GGTruth.fmu" if fmu else None, nav_fmu, step=h)
+        if fmu:
+            truth = _fmu_truth(fmu_dir / "GGTruth.fmu", scenario, h, opened)
+        else:
+            truth = _InProcessTruth(scenario, h, truth_chunk)
+            opened.append(truth)
+        sources = [truth]
         n = len(INPUT_NAMES)
-        self._views = (self.slave.out[:n], self.slave.out[n:])
+        truth_state = lambda: truth.out[n:]  # noqa: E731 - a view, refilled in place
+    else:                                                # source -> GGSensor -> navigator
+        source_fmu = _vehicle_fmu(scenario, fmu_dir) if kind == "vehicle" else None
+        system = sensor_system(source_fmu, fmu_dir / "GGSensor.fmu", nav_fmu, step=h,
+                               source=VEHICLE if kind == "vehicle" else RECORDED)
+        if kind == "vehicle":
+            source = slave(source_fmu, VEHICLE, KINEMATIC_NAMES,
+                           parameters=dict(scenario.trajectory.parameters))
+        else:
+            source = _Playback(RECORDED, scenario.trajectory, scenario.omega_e, h, truth_chunk)
+            opened.append(source)
+        reals, earth, seed = sensor_parameters_of(scenario.field, scenario.gradiometer, h)
+        sensor = slave(fmu_dir / "GGSensor.fmu", SENSOR, (*INPUT_NAMES, *GRAVITY_NAMES),
+                       KINEMATIC_NAMES, dict(reals, earth=earth, seed=seed))
+        sources = [source, sensor]
+        truth_state = _sensor_truth(source, sensor)
+    parts = {p.name: p for p in sources}
+    _connect([c for c in system.connections if c.target != NAV], parts)
+    for p in sources:                                    # the system at t0
+        p.exchange()
+    init = initial_nav_parameters(truth_state(), scenario.initial_errors)
+    L, omega_e = scenario.gradiometer.L, scenario.omega_e
+    if fmu:
+        nav = slave(nav_fmu, NAV, OUTPUT_NAMES, INPUT_NAMES,
+                    dict(init, L=L, omega_e=omega_e))
+        nav_used = nav_fmu.relative_to(fmu_dir).as_posix()
+    else:
+        try:
+            nav = _InProcessNav(L, omega_e, init)
+        except ValueError as exc:
+            raise CosimError(f"navigator refused its initial state: {exc}") from None
+        opened.append(nav)
+        nav_used = "in-process"
+    parts[NAV] = nav
+    _connect(system.inputs_of(NAV), parts)
+    return RunPlan([parts[n] for n in system.order()], truth_state, h,
+                   scenario.n_steps), nav_used
 
-    def read(self):
-        """(readings (18,), state (19,)) at the current step, as views (one getReal)."""
-        self.slave.read()
-        return self._views
 
-    def step(self, t: float, h: float) -> None:
-        self.slave.step(t, h)
-
-    def close(self) -> None:
-        self.slave.close()
-        shutil.rmtree(self._tmp, ignore_errors=True)
-
-
-def _fmu_nav(fmu_path: Path, scenario: Scenario, init: dict[str, float],
-             truth: _FMUTruth) -> _Slave:
-    """The navigator FMU, initialised, its inputs read in place from the truth's
-    first 18 outputs (so ``set_inputs`` ignores the readings it is handed)."""
-    nav = _Slave(fmu_path, "nav", OUTPUT_NAMES, INPUT_NAMES)
+def _fmu_truth(fmu_path: Path, scenario: Scenario, h: float, opened: list) -> _FMUPart:
+    """GGTruth.fmu, initialised on the exact scenario text (a file of its own, removed
+    when the part closes)."""
+    tmp = tempfile.mkdtemp(prefix="ggins-scenario-")
     try:
-        nav.initialise(dict(init, L=scenario.gradiometer.L, omega_e=scenario.omega_e))
+        path = Path(tmp) / f"{scenario.name}.toml"
+        path.write_text(scenario.text, encoding="utf-8")
+        slave = Slave(fmu_path, TRUTH)
     except BaseException:
-        nav.close()
+        shutil.rmtree(tmp, ignore_errors=True)
         raise
-    nav.connect_inputs(truth.slave.out_buf, 0)
-    return nav
+    part = _FMUPart(slave, INPUT_NAMES + OUTPUT_NAMES,
+                    cleanup=lambda: shutil.rmtree(tmp, ignore_errors=True))
+    opened.append(part)
+    slave.initialise(truth_parameters(slave.variables, path, h, fmu_path))
+    return part
 
 
 def truth_parameters(variables: dict, scenario_file: str | Path, h: float,
@@ -437,6 +464,27 @@ def truth_parameters(variables: dict, scenario_file: str | Path, h: float,
         raise CosimError(f"{Path(fmu_path).name}: no parameter {', '.join(missing)}; "
                          "is it a GGTruth FMU of this ggins version? (rebuild: ggins build)")
     return {"scenario": str(Path(scenario_file).resolve()), "dt": float(h)}
+
+
+def _motion_kind(scenario: Scenario) -> str:
+    """"truth" (GGTruth samples the motion), "recorded" (played back into GGSensor) or
+    "vehicle" (a vehicle FMU drives GGSensor)."""
+    from ggins.vehicle import VehicleFMU
+    if isinstance(scenario.trajectory, VehicleFMU):
+        return "vehicle"
+    if type(scenario.trajectory).__name__ == "Recorded":
+        return "recorded"
+    return "truth"
+
+
+def _vehicle_fmu(scenario: Scenario, fmu_dir: Path) -> Path:
+    """The vehicle FMU of a scenario: an absolute path, or a path relative to the
+    scenario file's folder, else to the FMU folder."""
+    from ggins.vehicle import resolve
+    try:
+        return resolve(scenario.trajectory, scenario.source, fmu_dir)
+    except FileNotFoundError as exc:
+        raise CosimError(str(exc)) from None
 
 
 # --------------------------------------------------------------------------- #
@@ -467,21 +515,29 @@ class _StopFlag:
         return False
 
 
-def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
-          stop: _StopFlag, callback: Callable[[int, float], None] | None, bar) -> int:
-    """Run n_steps Jacobi steps; returns the number taken. Records k = 0..taken."""
-    add = writer.add
-    tread, nread, nset = truth.read, nav.read, nav.set_inputs
-    tstep, nstep = truth.step, nav.step
+def _loop(plan: RunPlan, writer: ResultsWriter, stop: _StopFlag,
+          callback: Callable[[int, float], None] | None, bar) -> int:
+    """Run the plan's steps; returns the number taken. Records k = 0..taken.
+
+    At t_k each part, in feedthrough order, has its inputs set from the outputs
+    already read at t_k and then its outputs read, so a feedthrough component
+    (GGSensor) hands on its outputs of t_k within the step; then every part steps
+    from t_k. The navigator gets the reading at t_k for its step from t_k (the
+    standard semantics), whatever lies between it and the motion.
+    """
+    add, h, n_steps = writer.add, plan.h, plan.n_steps
+    exchanges = [p.exchange for p in plan.parts]
+    steps = [p.step for p in plan.parts]
+    truth_state, nav_out = plan.truth_state, plan.nav.out
     every = 1000
     k = 0
     while k < n_steps:
         t = k * h                           # no accumulated round-off
-        y, x = tread()                      # readings and true state at t_k
-        add(k, x, nread())                  # navigator state at t_k
-        nset(y)                             # the reading at t_k (standard semantics)
-        tstep(t, h)
-        nstep(t, h)
+        for exchange in exchanges:
+            exchange()
+        add(k, truth_state(), nav_out)      # true and navigated state at t_k
+        for step in steps:
+            step(t, h)
         k += 1
         if callback is not None:
             callback(k, k * h)
@@ -489,26 +545,31 @@ def _loop(truth, nav, writer: ResultsWriter, n_steps: int, h: float,
             break
         if bar is not None and k % every == 0:
             bar.update(every)
-    y, x = tread()
-    add(k, x, nread())                      # the state after the last step
+    for exchange in exchanges:
+        exchange()
+    add(k, truth_state(), nav_out)          # the state after the last step
     if bar is not None:
         bar.update(k % every)
     return k
 
 
 def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
-        fmu_dir: str | Path | None = None, navigator: str | None = None, results_name: str = "results.csv",
-        progress: bool | None = None, callback: Callable[[int, float], None] | None = None,
+        fmu_dir: str | Path | None = None, navigator: str | None = None,
+        results_name: str = "results.csv", progress: bool | None = None,
+        callback: Callable[[int, float], None] | None = None,
         chunk: int = 2048, truth_chunk: int = 1000) -> RunResult:
     """Co-simulate a scenario and stream its results into ``out/results_name``.
 
-    mode : "fmu" (GGTruth.fmu + GGNavigator.fmu from ``fmu_dir``) or "in-process".
+    mode : "fmu" or "in-process". With "fmu", the FMUs come from ``fmu_dir``: GGTruth
+        for a built-in trajectory; GGSensor, fed by the recorded trajectory or the
+        vehicle FMU of the scenario, otherwise; and the navigator.
     navigator : with mode="fmu", "native" (native/fmi2/GGNavigator.fmu), "python"
         (the pythonfmu GGNavigator.fmu) or None: the native one when it is built.
     out : results folder (a temporary one when None).
     progress : tqdm bar on stderr; None = only on a terminal and for long runs.
     chunk : rows buffered by the results writer; truth_chunk : samples the
-        in-process truth computes ahead (both bound the memory in use).
+        in-process truth (or a recorded trajectory) computes ahead (both bound the
+        memory in use).
     callback : called as callback(k, t) after every step (tests use it to
         interrupt: raising KeyboardInterrupt or sending SIGINT stops the run
         like Ctrl-C).
@@ -518,33 +579,23 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
     """
     if mode not in ("fmu", "in-process"):
         raise ValueError(f"mode must be 'fmu' or 'in-process', got {mode!r}")
-    h = float(scenario.step)
+    if mode == "fmu":
+        if fmu_dir is None:
+            raise ValueError("mode='fmu' needs fmu_dir (the folder holding the FMUs)")
+        fmu_dir = Path(fmu_dir)
     n_steps = scenario.n_steps
     out = Path(out) if out is not None else Path(tempfile.mkdtemp(prefix="ggins-run-"))
     started = time.time()
 
-    truth = nav = None
+    opened: list = []
     writer = None
+    nav_used = mode
     try:
-        if mode == "fmu":
-            if fmu_dir is None:
-                raise ValueError("mode='fmu' needs fmu_dir (the folder holding the FMUs)")
-            fmu_dir = Path(fmu_dir)
-            truth = _FMUTruth(fmu_dir / "GGTruth.fmu", scenario, h)
-        else:
-            truth = _InProcessTruth(scenario, h, truth_chunk)
-        _, x0 = truth.read()
-        init = initial_nav_parameters(x0, scenario.initial_errors)
-        if mode == "fmu":
-            nav = _fmu_nav(navigator_fmu(fmu_dir, navigator), scenario, init, truth)
-        else:
-            try:
-                nav = _InProcessNav(scenario, init)
-            except ValueError as exc:
-                raise CosimError(f"navigator refused its initial state: {exc}") from None
-
-        nav_used = nav.path.relative_to(fmu_dir).as_posix() if mode == "fmu" else "in-process"
-        writer = ResultsWriter(out / results_name, h, scenario.record_every, chunk)
+        try:
+            plan, nav_used = _plan(scenario, mode, fmu_dir, navigator, truth_chunk, opened)
+        except FMIError as exc:
+            raise CosimError(str(exc)) from None
+        writer = ResultsWriter(out / results_name, plan.h, scenario.record_every, chunk)
         if progress is None:
             progress = sys.stderr.isatty() and n_steps >= 20000
         bar = None
@@ -555,10 +606,12 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
         try:
             with _StopFlag() as stop:
                 try:
-                    taken = _loop(truth, nav, writer, n_steps, h, stop, callback, bar)
+                    taken = _loop(plan, writer, stop, callback, bar)
                 except KeyboardInterrupt:
                     stop.stop = True
                     taken = -1
+                except FMIError as exc:
+                    raise CosimError(str(exc)) from None
         finally:
             if bar is not None:
                 bar.close()
@@ -581,9 +634,8 @@ def run(scenario: Scenario, out: str | Path | None = None, *, mode: str = "fmu",
                       nav_used).write_sidecar(started=started, fmu_dir=fmu_dir)
         raise
     finally:
-        for part in (nav, truth):
-            if part is not None:
-                part.close()
+        for part in reversed(opened):
+            part.close()
 
 
 def _versions(mode: str, fmu_dir: Path | None) -> dict[str, str | None]:

@@ -446,12 +446,15 @@ def _choose(kinds: dict[str, type], table: dict, key: str, prefix: str, ctx: _Ct
 # --------------------------------------------------------------------------- #
 
 def trajectory_kinds() -> dict[str, type]:
-    """Public dataclasses of ggins.trajectory that have a ``motion`` method."""
+    """Public dataclasses of ggins.trajectory that have a ``motion`` method, and
+    ``VehicleFMU`` (ggins.vehicle): a vehicle FMU's motion."""
+    from ggins.vehicle import VehicleFMU
     mod = importlib.import_module("ggins.trajectory")
-    return {name: obj for name, obj in vars(mod).items()
-            if isinstance(obj, type) and dataclasses.is_dataclass(obj)
-            and not name.startswith("_") and callable(getattr(obj, "motion", None))
-            and obj.__module__ == mod.__name__}
+    kinds = {name: obj for name, obj in vars(mod).items()
+             if isinstance(obj, type) and dataclasses.is_dataclass(obj)
+             and not name.startswith("_") and callable(getattr(obj, "motion", None))
+             and obj.__module__ == mod.__name__}
+    return {**kinds, "VehicleFMU": VehicleFMU}
 
 
 def earth_models() -> dict[str, type]:

@@ -25,7 +25,7 @@ from ggins import INPUT_NAMES
 from ggins.sensor import KINEMATIC_NAMES
 
 #: The instance names ggins gives its components (and prefixes in GGSystem.fmu).
-TRUTH, VEHICLE, SENSOR, NAV = "truth", "vehicle", "sensor", "nav"
+TRUTH, VEHICLE, RECORDED, SENSOR, NAV = "truth", "vehicle", "recorded", "sensor", "nav"
 #: Communication step of the shipped systems [s] (100 Hz).
 DEFAULT_STEP = 0.01
 

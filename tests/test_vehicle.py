@@ -27,20 +27,6 @@ import chain  # noqa: E402
 import consistency  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def vehicle_fmu(tmp_path_factory):
-    from pythonfmu.builder import FmuBuilder
-    out = tmp_path_factory.mktemp("vehicle")
-    saved = list(sys.path)
-    try:
-        fmu = FmuBuilder.build_FMU(EXAMPLE / "vehicle_slave.py", dest=out,
-                                   project_files=[EXAMPLE / "rigidbody.py"])
-    finally:
-        sys.path[:] = saved               # pythonfmu leaves its staging folder on sys.path
-        sys.modules.pop("vehicle_slave", None)
-    return Path(fmu)
-
-
 def test_the_vehicle_is_written_without_ggins():
     for name in ("rigidbody.py", "vehicle_slave.py"):
         tree = ast.parse((EXAMPLE / name).read_text(encoding="utf-8"))
