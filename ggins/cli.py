@@ -104,6 +104,8 @@ def cmd_run(args) -> int:
     from ggins import cosim, report, timegrid
     from ggins.results import ROW_BYTES, sidecar_path
     from ggins.scenario import ScenarioError, load
+    from ggins.vehicle import VehicleFMU
+    from ggins.vehicle import resolve as vehicle_fmu
 
     try:
         sc = load(args.scenario)
@@ -125,10 +127,21 @@ def cmd_run(args) -> int:
     mode = "in-process" if args.in_process else "fmu"
     fmu_dir = None
     label = mode
+    vehicle = sc.trajectory if isinstance(sc.trajectory, VehicleFMU) else None
+    if vehicle is not None and mode != "fmu":
+        raise UsageError(f"{sc.name}: the motion is a vehicle FMU ({vehicle.fmu}), which "
+                         "runs only through the FMUs: drop --in-process")
     if mode == "fmu":
         fmu_dir = _fmu_dir(args.fmu_dir).resolve()
+        if vehicle is not None:
+            try:
+                label = f"vehicle {vehicle_fmu(vehicle, sc.source, fmu_dir).name} -> GGSensor, "
+            except FileNotFoundError as exc:
+                raise UsageError(str(exc)) from None
+        else:
+            label = ""
         _ensure_fmus(fmu_dir)
-        label = f"fmu, {_navigator(fmu_dir, args.navigator)} navigator"
+        label = f"fmu, {label}{_navigator(fmu_dir, args.navigator)} navigator"
     rows = sc.n_steps // sc.record_every + 1 + (sc.n_steps % sc.record_every > 0)
     _note(f"running {sc.name} ({label}): {timegrid.text(sc.duration)} s at h = "
           f"{timegrid.text(sc.step)} s, {sc.n_steps} steps; a row every "

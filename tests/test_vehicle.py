@@ -173,3 +173,46 @@ def test_vehicle_errors_fall_as_the_fourth_power_of_its_step_to_the_navigators_f
     vehicle_share = consistency.peaks(consistency.propagate(runs[8]), chain.START_UP)
     for c, level in (("velocity", 1e-8), ("rate", 1e-12), ("attitude", 1e-11)):
         assert vehicle_share[c] < 0.1 * e[8][c] and e[8][c] < level, (c, e[8], vehicle_share)
+
+
+# ------------------------------------------------- the project's master on the vehicle
+
+def test_the_master_runs_vehicle_sensor_navigator_with_the_feedthrough_ordered(
+        vehicle_fmu, built_fmus, tmp_path):
+    """cosim.run on scenarios/vehicle.toml (three FMUs) is, bit for bit, the in-process
+    chain that hands the navigator the reading of the vehicle's state at t_k for its
+    step from t_k; and the true state it reports is the vehicle's own."""
+    from ggins import cosim
+    from ggins.results import read_results
+    sc = load("vehicle").with_run(duration=5.0)
+    res = cosim.run(sc, tmp_path, mode="fmu", fmu_dir=built_fmus, progress=False)
+    assert res.complete and res.summary.steps == 500
+    r = read_results(res.results_path)
+    every = sc.record_every
+    ref = chain.run_in_process(sc.duration, H, sc.trajectory.parameters["substeps"])
+    nav = np.column_stack([r[f"nav_{n}"] for n in OUTPUT_NAMES[:12]])
+    assert np.array_equal(nav, ref.nav[::every, :12])
+    truth = np.column_stack([r[f"truth_{n}"] for n in ("r_x", "r_y", "r_z", "v_x", "v_y", "v_z",
+                                                        "w_x", "w_y", "w_z")])
+    assert np.array_equal(truth, ref.vehicle[::every][:, [0, 1, 2, 3, 4, 5, 13, 14, 15]])
+    lagged = chain.run_in_process(sc.duration, H, 4, order="jacobi")
+    assert not np.array_equal(nav, lagged.nav[::every, :12])
+    assert res.summary.stats["err_v"].peak < 1e-8 < chain.peak_errors(lagged)["velocity"]
+
+
+def test_ggins_run_vehicle_meets_its_bounds(vehicle_fmu, built_fmus, tmp_path, capsys):
+    from ggins import cli
+    assert cli.main(["run", "vehicle", "--fmu-dir", str(built_fmus), "--out",
+                     str(tmp_path), "--no-plot"]) == 0
+    out = capsys.readouterr().out
+    assert "vehicle: complete, 6000 steps" in out and "all 5 bounds met" in out
+
+
+def test_a_vehicle_scenario_without_its_fmu_or_in_process_is_a_usage_error(tmp_path, capsys):
+    from ggins import cli
+    assert cli.main(["run", "vehicle", "--fmu-dir", str(tmp_path), "--out",
+                     str(tmp_path / "o"), "--no-plot"]) == 2
+    err = capsys.readouterr().err
+    assert "RigidBodyVehicle.fmu" in err and "pythonfmu build -f examples/vehicle" in err
+    assert cli.main(["run", "vehicle", "--in-process", "--out", str(tmp_path / "o")]) == 2
+    assert "drop --in-process" in capsys.readouterr().err
