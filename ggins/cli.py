@@ -93,7 +93,8 @@ def _navigator(fmu_dir: Path, choice: str | None) -> str:
     if not path.is_file():
         raise UsageError(f"no native navigator in {fmu_dir} (it needs a C compiler: cc); "
                          "use --navigator python")
-    return "python" if path == fmu_dir / "GGNavigator.fmu" else "native"
+    return "python" if path == fmu_dir / "GGNavigator.fmu" else \
+        "native FMI 3.0" if choice == "native-fmi3" else "native"
 
 
 # --------------------------------------------------------------------------- #
@@ -302,9 +303,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--in-process", action="store_true",
                    help="run the navigator and truth in this process, without the FMUs")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
-    r.add_argument("--navigator", choices=("python", "native"), default=None,
-                   help="which GGNavigator FMU: native (C; the default when built) or "
-                        "python (pythonfmu)")
+    r.add_argument("--navigator", choices=("native", "native-fmi3", "python"), default=None,
+                   help="which GGNavigator FMU: native (C, FMI 2.0; the default when "
+                        "built), native-fmi3 (C, FMI 3.0) or python (pythonfmu)")
     r.set_defaults(func=cmd_run)
 
     b = sub.add_parser("build", help="build the FMUs (GGNavigator, native too when cc is "

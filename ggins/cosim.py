@@ -373,8 +373,10 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
     """The run plan of a scenario, its parts opened (into ``opened``, to be closed by the
     caller) and initialised; returns (plan, the navigator used)."""
     h = float(scenario.step)
-    kind = _motion_kind(scenario)
     fmu = mode == "fmu"
+    kind = scenario.motion_kind
+    if kind == "recorded" and not fmu:
+        kind = "builtin"                    # in process, the truth samples the recording
     if kind == "vehicle" and not fmu:
         raise CosimError(f"{scenario.name}: the motion is a vehicle FMU; run it through "
                          "the FMUs (without --in-process)")
@@ -387,7 +389,7 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
             parameters or {})
         return part
 
-    if kind == "truth":                                  # GGTruth -> navigator
+    if kind == "builtin":                                # GGTruth -> navigator
         system = truth_system(fmu_dir / "GGTruth.fmu" if fmu else None, nav_fmu, step=h)
         if fmu:
             truth = _fmu_truth(fmu_dir / "GGTruth.fmu", scenario, h, opened)
@@ -416,6 +418,10 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
     _connect([c for c in system.connections if c.target != NAV], parts)
     for p in sources:                                    # the system at t0
         p.exchange()
+        if not np.all(np.isfinite(p.out)):
+            log = "; ".join(m for _, m in list(getattr(getattr(p, "slave", None), "log", []))[-3:])
+            raise CosimError(f"{p.name}: its outputs at t = 0 are not finite"
+                             + (f" -- FMU log: {log}" if log else ""))
     init = initial_nav_parameters(truth_state(), scenario.initial_errors)
     L, omega_e = scenario.gradiometer.L, scenario.omega_e
     if fmu:
@@ -464,17 +470,6 @@ def truth_parameters(variables: dict, scenario_file: str | Path, h: float,
         raise CosimError(f"{Path(fmu_path).name}: no parameter {', '.join(missing)}; "
                          "is it a GGTruth FMU of this ggins version? (rebuild: ggins build)")
     return {"scenario": str(Path(scenario_file).resolve()), "dt": float(h)}
-
-
-def _motion_kind(scenario: Scenario) -> str:
-    """"truth" (GGTruth samples the motion), "recorded" (played back into GGSensor) or
-    "vehicle" (a vehicle FMU drives GGSensor)."""
-    from ggins.vehicle import VehicleFMU
-    if isinstance(scenario.trajectory, VehicleFMU):
-        return "vehicle"
-    if type(scenario.trajectory).__name__ == "Recorded":
-        return "recorded"
-    return "truth"
 
 
 def _vehicle_fmu(scenario: Scenario, fmu_dir: Path) -> Path:

@@ -254,7 +254,7 @@ class Slave:
         """Set parameters by name, each by its declared type (Real, Integer, Boolean,
         String; FMI 3.0: Float64, Int64/Int32, Boolean, String; arrays take a sequence)."""
         f = self._fmu
-        for name, value in values.items():
+        for name, value in self._arrays(values).items():
             var = self.variables.get(name)
             if var is None:
                 if name in self._elements:
@@ -281,6 +281,28 @@ class Slave:
                 raise
             except Exception as exc:
                 raise self._fail(f"setting {name} = {value!r}", exc) from None
+
+    def _arrays(self, values: dict) -> dict:
+        """FMI 3.0: the FMI 2.0 element names among ``values`` gathered into their arrays
+        (every element of an array given: the array; some: left for set_parameters to
+        refuse, naming the array)."""
+        if not self._elements:
+            return values
+        out, arrays = {}, {}
+        for name, value in values.items():
+            if name in self._elements and name not in self.variables:
+                array, index = self._elements[name]
+                arrays.setdefault(array, {})[index] = value
+            else:
+                out[name] = value
+        for array, given in arrays.items():
+            size = sum(1 for a, _ in self._elements.values() if a == array)
+            if len(given) == size:
+                out[array] = [given[i] for i in range(size)]
+            else:
+                out.update({e: given[i] for e, (a, i) in self._elements.items()
+                            if a == array and i in given})
+        return out
 
     # ------------------------------------------------------------- life cycle
     def enter_initialisation(self, parameters: dict | None = None,

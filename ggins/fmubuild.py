@@ -243,20 +243,22 @@ def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None) -> dic
     return built
 
 
-#: The navigators a run can use: the native FMI 2.0 FMU or the pythonfmu one.
-NAVIGATORS = ("native", "python")
+#: The navigators a run can use: the native FMI 2.0 or FMI 3.0 FMU, or the pythonfmu one.
+NAVIGATORS = ("native", "native-fmi3", "python")
 
 
 def navigator_fmu(fmu_dir: str | Path, navigator: str | None = None) -> Path:
     """The navigator FMU in fmu_dir: ``navigator`` "native" (native/fmi2/GGNavigator.fmu),
-    "python" (GGNavigator.fmu) or None: the native one when it is built, else Python."""
+    "native-fmi3" (native/fmi3/GGNavigator.fmu), "python" (GGNavigator.fmu) or None: the
+    native FMI 2.0 one when it is built, else Python."""
     from .nativebuild import NATIVE_FMUS
-    native = Path(fmu_dir) / NATIVE_FMUS[2]
     if navigator is None:
-        navigator = "native" if native.is_file() else "python"
+        navigator = "native" if (Path(fmu_dir) / NATIVE_FMUS[2]).is_file() else "python"
     if navigator not in NAVIGATORS:
         raise ValueError(f"navigator must be one of {', '.join(NAVIGATORS)}, got {navigator!r}")
-    return native if navigator == "native" else Path(fmu_dir) / "GGNavigator.fmu"
+    if navigator == "python":
+        return Path(fmu_dir) / "GGNavigator.fmu"
+    return Path(fmu_dir) / NATIVE_FMUS[3 if navigator == "native-fmi3" else 2]
 
 
 def fmu_build_id(fmu: str | Path) -> str | None:

@@ -176,6 +176,18 @@ class Scenario:
         they were written for (the record interval does not change a peak)."""
         return (self.duration, self.step) == (self.written.duration, self.written.step)
 
+    @property
+    def motion_kind(self) -> str:
+        """Where the motion comes from: "builtin" (a ggins.trajectory kind, sampled by
+        GGTruth), "recorded" (a CSV played back into GGSensor) or "vehicle" (a vehicle
+        FMU driving GGSensor; it has no motion to sample in process)."""
+        from ggins.vehicle import VehicleFMU
+        if isinstance(self.trajectory, VehicleFMU):
+            return "vehicle"
+        if type(self.trajectory).__name__ == "Recorded":
+            return "recorded"
+        return "builtin"
+
     def truth(self, dt: float | None = None):
         """The core ``Truth`` sampler for this scenario at sample interval dt [s]."""
         from ggins.truth import Truth

@@ -19,6 +19,9 @@ from ggins.rotation import attitude_error, quat_multiply, quat_to_dcm
 from ggins.scenario import InitialErrors, load, shipped
 
 # Core round-trip thresholds (issue 2) for the manoeuvring flight at 100 Hz, ideal readings.
+#: The shipped scenarios whose motion can be sampled in process (not a vehicle FMU's,
+#: which tests/test_vehicle.py runs).
+SAMPLED = sorted(n for n in shipped() if load(n).motion_kind != "vehicle")
 FLIGHT_POSITION_M = 1e-4
 FLIGHT_VELOCITY_M_S = 1e-6
 FLIGHT_ATTITUDE_RAD = 1e-9
@@ -172,7 +175,7 @@ def test_an_aborted_file_stays_partial_and_readable(tmp_path):
 
 # --------------------------------------------------------------------------- in-process runs
 
-@pytest.mark.parametrize("name", sorted(shipped()))
+@pytest.mark.parametrize("name", SAMPLED)
 def test_every_shipped_scenario_runs_in_process(name, tmp_path):
     sc = load(name).with_run(duration=1.0)
     res = cosim.run(sc, tmp_path, mode="in-process", progress=False)
@@ -286,7 +289,7 @@ def test_memory_is_flat_in_duration(tmp_path):
 
 # --------------------------------------------------------------------------- through the FMUs
 
-@pytest.mark.parametrize("name", sorted(shipped()))
+@pytest.mark.parametrize("name", SAMPLED)
 def test_every_shipped_scenario_runs_through_the_fmus(name, tmp_path, built_fmus):
     sc = load(name).with_run(duration=0.5)
     a = cosim.run(sc, tmp_path / "fmu", mode="fmu", fmu_dir=built_fmus, progress=False)
@@ -366,3 +369,17 @@ def test_one_hour_flight_through_the_fmus_with_flat_memory(tmp_path, built_fmus)
     assert res.summary.stats["err_r"].final <= 1e-2
     assert len(rss) == 12
     assert max(rss[2:]) - rss[2] < 20e6, [r / 1e6 for r in rss]
+
+
+def test_the_master_drives_the_fmi3_navigator_like_the_fmi2_one(tmp_path, built_fmus):
+    """One FMI client for both versions: the master with the native FMI 3.0 navigator
+    (arrays a[6,3], r0[3], ...) writes the in-process run's results, byte for byte."""
+    from ggins import cbuild
+    if cbuild.find_cc() is None:
+        pytest.skip("no C compiler (cc) on PATH: the native FMUs are not built")
+    sc = load("flight").with_run(duration=5.0)
+    a = cosim.run(sc, tmp_path / "fmi3", mode="fmu", fmu_dir=built_fmus,
+                  navigator="native-fmi3", progress=False)
+    b = cosim.run(sc, tmp_path / "py", mode="in-process", progress=False)
+    assert a.navigator == "native/fmi3/GGNavigator.fmu"
+    assert a.results_path.read_bytes() == b.results_path.read_bytes()

@@ -212,12 +212,17 @@ def _default_keys(obj):
                      for f in dataclasses.fields(obj) if f.init)
 
 
+#: The required fields of the trajectory kinds that have some.
+REQUIRED_FIELDS = {"VehicleFMU": {"fmu": "Vehicle.fmu"}}
+
+
 @pytest.mark.parametrize("kind", sorted(trajectory_kinds()))
 def test_every_field_of_every_trajectory_is_a_valid_key(kind):
     """The dataclass fields are the schema: all of them, with their defaults, round-trip."""
     cls = trajectory_kinds()[kind]
-    text = MINIMAL.replace('kind = "Stationary"', f'kind = "{kind}"\n' + _default_keys(cls()))
-    assert loads(text).trajectory == cls()
+    default = cls(**REQUIRED_FIELDS.get(kind, {}))
+    text = MINIMAL.replace('kind = "Stationary"', f'kind = "{kind}"\n' + _default_keys(default))
+    assert loads(text).trajectory == default
 
 
 @pytest.mark.parametrize("model", sorted(earth_models()))

@@ -18,7 +18,7 @@ from ggins.gravity import PointMass, ZonalEarth
 from ggins.rotation import cross
 from ggins.scenario import load, shipped
 
-SCENARIOS = sorted(shipped())
+SCENARIOS = sorted(n for n in shipped() if load(n).motion_kind != "vehicle")  # sampled ones
 
 
 def kinematic_rows(kin):
