@@ -217,10 +217,11 @@ def cmd_validate(args) -> int:
     fmu_dir = _fmu_dir(args.fmu_dir)
     _ensure_fmus(fmu_dir)
     bad = 0
+    from ggins.nativebuild import NATIVE_FMUS
     paths = [fmu_dir / f"{model}.fmu" for model in fmubuild.SLAVES]
-    container = fmu_dir / "GGSystem.fmu"
-    if container.exists():                      # written by ggins build
-        paths.append(container)
+    # Written by ggins build when there is a C compiler, and by ggins build (systems).
+    paths += [p for p in (*(fmu_dir / n for n in NATIVE_FMUS.values()), fmu_dir / "GGSystem.fmu")
+              if p.exists()]
     for path in paths:
         problems = validate_fmu(str(path))
         if problems:

@@ -311,7 +311,10 @@ def test_build_and_validate(tmp_path, capsys):
     capsys.readouterr()
     assert run_cli("validate", "--fmu-dir", d) == 0
     out = capsys.readouterr().out
-    assert out.count(": valid") == len(fmubuild.SLAVES) == 4
+    from ggins import cbuild
+    native = 0 if cbuild.find_cc() is None else 2           # FMI 2.0 and 3.0 navigators
+    assert out.count(": valid") == len(fmubuild.SLAVES) + native == 4 + native
+    assert ("native/fmi3/GGNavigator.fmu: valid" in out) == bool(native)
 
 
 def test_validate_reports_a_broken_fmu(tmp_path, built_fmus, capsys, monkeypatch):
