@@ -78,7 +78,8 @@ def _run_blocks(commands, cwd: Path, bin_dir: Path, timeout: float):
 def test_the_readme_runs_quickly(tmp_path):
     import ggins
     assert Path(ggins.__file__).resolve().is_relative_to(ROOT)     # pip install -e . holds
-    (tmp_path / "tests").symlink_to(ROOT / "tests")   # the bare-host example runs in a checkout
+    for folder in ("tests", "examples"):   # the bare host and the example vehicle build there
+        (tmp_path / folder).symlink_to(ROOT / folder)
     _run_blocks(_commands(shorten=True), tmp_path, Path(sys.executable).parent, 600)
     assert (tmp_path / "runs" / "flight" / "results.json").is_file()
     assert (tmp_path / "build" / "fmu" / "GGSystem.fmu").is_file()
