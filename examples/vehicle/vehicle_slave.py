@@ -49,6 +49,7 @@ class RigidBodyVehicle(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.body = None
+        self._initialising = False
         self.substeps = 4
         for name, (default, _, text) in _PARAMETERS.items():
             setattr(self, name, default)
@@ -86,7 +87,22 @@ class RigidBodyVehicle(Fmi2Slave):
         for name, value in zip(OUTPUT_NAMES, self.body.outputs()):
             setattr(self, name, value)
 
+    def enter_initialization_mode(self):
+        self._initialising = True
+
+    def get_real(self, vrs):
+        """In Initialization Mode too, the outputs are the start state of the parameters
+        set so far: FMI 2.0 masters may read calculated outputs there, and libcosim and
+        fmpy's container pass them on as the inputs of the first doStep."""
+        if self._initialising:
+            self._start()
+        return super().get_real(vrs)
+
     def exit_initialization_mode(self):
+        self._initialising = False
+        self._start()
+
+    def _start(self):
         try:
             if not (isinstance(self.substeps, int) and self.substeps >= 1):
                 raise ValueError(f"substeps = {self.substeps!r}: must be an integer >= 1")
