@@ -1,5 +1,6 @@
 """System descriptions for other importers (issue 5): OSP / libcosim, SSP, container FMU.
 
+Part 1, the default system:
 The default system (GGTruth → GGNavigator, 18 connections, 100 Hz, default
 parameters) is run for 60 s by libcosim from ``OspSystemStructure.xml`` (and 5 s from
 ``GGSystem.ssp``) and by ``fmpy.simulate_fmu`` as the container ``GGSystem.fmu``.
@@ -7,18 +8,29 @@ All of them step the same two FMUs Jacobi-style with the reading at t_k set befo
 doStep(t_k), as the project master (``ggins.cosim``) does, and its in-process mode runs
 the same navigator and truth code: so each must reproduce the master's navigation
 bit for bit, not to a tolerance.
+
+Part 2, a vehicle ggins did not write (examples/vehicle): RigidBodyVehicle → GGSensor →
+GGNavigator as OSP and SSP (libcosim runs them Jacobi-style, so the navigator gets the
+readings one step late: exactly the example chain in Jacobi order, on libcosim's clock),
+and the remedy: the vehicle and GGSensor in one container FMU, which libcosim runs
+against the navigator with exactly the ordered chain's result (no lag).
 """
 from __future__ import annotations
 
 import shutil
+import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES
-from ggins import systems
+from ggins import sensor as sn
+from ggins import system, systems
+
+EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "vehicle"
 
 STEP = 0.01            # [s] 100 Hz
 DURATION = 60.0        # [s]
@@ -215,3 +227,239 @@ def test_container_forwards_the_truth_scenario(system_dir):
     moving = simulate_fmu(str(system_dir / "GGSystem.fmu"), stop_time=5 * STEP,
                           step_size=STEP, output_interval=STEP, output=["truth.r_x"])
     assert np.ptp(moving["truth.r_x"]) > 1.0                   # the default flight does
+
+
+# --------------------------------------------------------------------------- the System
+def test_the_truth_pair_is_truth_system(system_dir):
+    """write_systems writes ggins.system.truth_system: the OSP file holds exactly its
+    components and connections, with no initial values (all defaults)."""
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    root = ET.parse(system_dir / "OspSystemStructure.xml").getroot()
+    sys_ = system.truth_system("GGTruth.fmu", "GGNavigator.fmu")
+    assert [s.get("name") for s in root.findall("o:Simulators/o:Simulator", ns)] == \
+        [c.name for c in sys_.components]
+    assert len(root.findall("o:Connections/o:VariableConnection", ns)) == \
+        sum(len(c.pairs()) for c in sys_.connections) == 18
+    assert root.findall(".//o:InitialValues", ns) == []
+
+
+def test_parameters_that_are_not_defaults_become_initial_values(system_dir, tmp_path):
+    """Only the parameters that differ from the FMU's start values are written: as OSP
+    InitialValues, SSP parameter bindings and the container's parameter start values."""
+    from fmpy import read_model_description
+    from fmpy.ssp.ssd import read_ssd
+
+    for name in ("GGTruth.fmu", "GGNavigator.fmu"):
+        shutil.copy(system_dir / name, tmp_path / name)
+    sys_ = system.truth_system("GGTruth.fmu", "GGNavigator.fmu",
+                               {"scenario": "flight", "seed": -1},        # both defaults
+                               {"L": 0.2, "omega_e": 7.292115e-05})       # L is not
+    osp = systems.write_osp(sys_, tmp_path, "custom.xml")
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    values = [(s.get("name"), v.get("variable"), v.find("o:Real", ns).get("value"))
+              for s in ET.parse(osp).getroot().findall("o:Simulators/o:Simulator", ns)
+              for v in s.findall("o:InitialValues/o:InitialValue", ns)]
+    assert values == [("nav", "L", "0.2")]
+    ssp = systems.write_ssp(sys_, tmp_path, "custom.ssp")
+    read_ssd(str(ssp), validate=True)
+    with zipfile.ZipFile(ssp) as z:
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert ssd.count("<ssv:Parameter ") == 1 and 'name="L"' in ssd
+    fmu = systems.write_container(sys_, tmp_path, "Custom.fmu", stop_time=1.0)
+    start = {v.name: v.start for v in read_model_description(str(fmu)).modelVariables}
+    assert start["nav.L"] == "0.2" and start["truth.scenario"] == "flight"
+    with pytest.raises(ValueError, match="no parameter named 'nope'"):
+        systems.write_osp(system.truth_system("GGTruth.fmu", "GGNavigator.fmu", {"nope": 1}),
+                          tmp_path)
+
+
+def test_a_played_back_source_cannot_be_written(tmp_path):
+    sys_ = system.sensor_system(None, "GGSensor.fmu", "GGNavigator.fmu")
+    with pytest.raises(ValueError, match="played back"):
+        systems.write_osp(sys_, tmp_path)
+
+
+# --------------------------------------------------------------------------- the vehicle
+def _chain():
+    sys.path.insert(0, str(EXAMPLE))
+    import chain
+    return chain
+
+
+@pytest.fixture(scope="module")
+def vehicle_dir(built_fmus, tmp_path_factory):
+    """RigidBodyVehicle.fmu (built as tests/test_vehicle.py does), GGSensor.fmu,
+    GGNavigator.fmu (Python) and the files of write_vehicle_systems."""
+    from pythonfmu.builder import FmuBuilder
+
+    d = tmp_path_factory.mktemp("vehicle_system")
+    saved = list(sys.path)
+    try:
+        FmuBuilder.build_FMU(EXAMPLE / "vehicle_slave.py", dest=d,
+                             project_files=[EXAMPLE / "rigidbody.py"])
+    finally:
+        sys.path[:] = saved               # pythonfmu leaves its staging folder on sys.path
+        sys.modules.pop("vehicle_slave", None)
+    for name in ("GGSensor.fmu", "GGNavigator.fmu"):
+        shutil.copy(built_fmus / name, d / name)
+    paths = systems.write_vehicle_systems(d, "RigidBodyVehicle.fmu", "GGSensor.fmu",
+                                          "GGNavigator.fmu",
+                                          sensor_parameters=_chain().SENSOR_PARAMETERS)
+    assert paths == {k: d / f for k, f in systems.VEHICLE_SYSTEM_FILES.items()}
+    return d
+
+
+V_STEPS = 500          # 5 s at 100 Hz
+
+
+def test_the_vehicle_gives_its_outputs_in_initialisation_mode(vehicle_dir):
+    """Masters read outputs in Initialization Mode to pass them on (libcosim, the
+    container): the vehicle's there are its start state, not zeros."""
+    from ggins.fmiclient import Slave
+
+    with Slave(vehicle_dir / "RigidBodyVehicle.fmu", "vehicle") as v:
+        v.enter_initialisation({"h0": 5000.0})
+        during = v.get(sn.KINEMATIC_NAMES)
+        v.exit_initialisation()
+        after = v.get(sn.KINEMATIC_NAMES)
+    assert np.array_equal(during, after) and np.linalg.norm(after[9:13]) == pytest.approx(1)
+
+
+def test_the_navigator_starts_from_the_vehicle_at_t0(vehicle_dir):
+    """navigator_start (the two FMUs instantiated at t0) gives the example chain's
+    nav_parameters of the in-process models, exactly."""
+    import rigidbody
+
+    chain = _chain()
+    p = systems.navigator_start(vehicle_dir / "RigidBodyVehicle.fmu",
+                                vehicle_dir / "GGSensor.fmu", {}, chain.SENSOR_PARAMETERS)
+    u = list(rigidbody.RigidBody().outputs())
+    _, g0 = sn.build({**chain.SENSOR_PARAMETERS, "dt": STEP}).sample(0.0, u)
+    assert p == chain.nav_parameters(u, g0)
+
+
+def test_vehicle_files_hold_the_three_fmus_and_37_connections(vehicle_dir):
+    from fmpy import read_model_description
+    from fmpy.ssp.ssd import read_ssd
+    from fmpy.validation import validate_fmu
+
+    ns = {"o": "http://opensimulationplatform.com/MSMI/OSPSystemStructure"}
+    root = ET.parse(vehicle_dir / "GGVehicleSystem.xml").getroot()
+    sims = {s.get("name"): s for s in root.findall("o:Simulators/o:Simulator", ns)}
+    assert {n: s.get("source") for n, s in sims.items()} == {
+        "vehicle": "RigidBodyVehicle.fmu", "sensor": "GGSensor.fmu", "nav": "GGNavigator.fmu"}
+    pairs = [tuple((v.get("simulator"), v.get("name")) for v in c.findall("o:Variable", ns))
+             for c in root.findall("o:Connections/o:VariableConnection", ns)]
+    assert pairs == ([(("vehicle", n), ("sensor", n)) for n in sn.KINEMATIC_NAMES]
+                     + [(("sensor", n), ("nav", n)) for n in INPUT_NAMES])
+    assert len(sn.KINEMATIC_NAMES) == 19
+    iv = {v.get("variable") for v in sims["sensor"].findall(".//o:InitialValue", ns)}
+    assert iv == {"J3", "J4"}                    # dt = 0.01 s is GGSensor's default
+    assert {"q0_w", "g0_z", "w0_y", "v0_x"} <= {             # r0: the flight's start too
+        v.get("variable") for v in sims["nav"].findall(".//o:InitialValue", ns)}
+
+    ssd = read_ssd(str(vehicle_dir / "GGVehicleSystem.ssp"), validate=True)
+    assert [e.name for e in ssd.system.elements] == ["vehicle", "sensor", "nav"]
+    assert len(ssd.system.connections) == 37
+
+    fmu = vehicle_dir / "GGVehicleSensor.fmu"
+    assert validate_fmu(str(fmu)) == []
+    md = read_model_description(str(fmu))
+    outputs = {v.name for v in md.modelVariables if v.causality == "output"}
+    assert {f"sensor.{n}" for n in INPUT_NAMES} | {f"vehicle.{n}" for n in sn.KINEMATIC_NAMES} \
+        <= outputs
+    start = {v.name: v.start for v in md.modelVariables}
+    assert start["sensor.J3"] == "0.0" and start["vehicle.substeps"] == "4"
+    root = ET.parse(vehicle_dir / "GGVehicleSystemOrdered.xml").getroot()
+    pairs = [tuple((v.get("simulator"), v.get("name")) for v in c.findall("o:Variable", ns))
+             for c in root.findall("o:Connections/o:VariableConnection", ns)]
+    assert pairs == [(("vehicle_sensor", f"sensor.{n}"), ("nav", n)) for n in INPUT_NAMES]
+
+
+def _libcosim_nav(execution, n_steps: int) -> np.ndarray:
+    """Step a libcosim execution; the navigator's 19 outputs at steps 1..n."""
+    from libcosimpy.CosimEnums import CosimVariableType
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    log_output_level(CosimLogLevel.ERROR)
+    ts = CosimObserver.create_time_series(buffer_size=n_steps + 10)
+    execution.add_observer(ts)
+    i = execution.slave_index_from_instance_name("nav")
+    vr = {v.name.decode(): v.reference for v in execution.slave_variables(i)}
+    for name in OUTPUT_NAMES:
+        assert ts.start_time_series(i, vr[name], CosimVariableType.REAL)
+    assert execution.step(n_steps), "libcosim stopped early (an FMU refused a step)"
+    return np.column_stack([ts.time_series_real_samples(i, vr[name], from_step=1,
+                                                        sample_count=n_steps)[2]
+                            for name in OUTPUT_NAMES])
+
+
+def _libcosim_clock_body():
+    """The example vehicle on libcosim's clock: libcosim counts time in integer
+    nanoseconds and hands an FMU doStep(t_k, t_(k+1) - t_k) of those as doubles,
+    t_k = k·10⁷ ns / 10⁹, so the step is 0.01 s only to a few ulps (the vehicle's RK4
+    uses it; GGSensor and the navigator count samples and are not affected)."""
+    import rigidbody
+
+    class LibcosimClock(rigidbody.RigidBody):
+        def advance(self, t, h, substeps):
+            k, ns = round(t / h), round(h * 1e9)
+            super().advance(k * ns / 1e9, (k + 1) * ns / 1e9 - k * ns / 1e9, substeps)
+    return LibcosimClock()
+
+
+@pytest.fixture(scope="module")
+def vehicle_chains():
+    """The example chain in process, 5 s: {"jacobi", "ordered", "jacobi, libcosim clock"}."""
+    chain = _chain()
+    return {"jacobi": chain.run_in_process(V_STEPS * STEP, STEP, 4, "jacobi"),
+            "ordered": chain.run_in_process(V_STEPS * STEP, STEP, 4, "ordered"),
+            "jacobi, libcosim clock": chain.run_in_process(V_STEPS * STEP, STEP, 4, "jacobi",
+                                                           body=_libcosim_clock_body())}
+
+
+def test_libcosim_runs_the_three_fmus_as_the_jacobi_chain(vehicle_dir, vehicle_chains):
+    """libcosim on GGVehicleSystem.xml is the example chain in Jacobi order (the readings
+    one step late) bit for bit, on libcosim's clock; on the chain's own clock (t = k·h,
+    step h) the vehicle differs by ulps (measured 1.8e-13 in the navigator's outputs
+    after 5 s); the ordered chain is metres away (4.07 m)."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    ex = CosimExecution.from_osp_config_file(str(vehicle_dir / "GGVehicleSystem.xml"))
+    nav = _libcosim_nav(ex, V_STEPS)
+    del ex
+    np.testing.assert_array_equal(nav, vehicle_chains["jacobi, libcosim clock"].nav[1:])
+    ulps = np.abs(nav - vehicle_chains["jacobi"].nav[1:]).max()
+    assert 0 < ulps < 1e-11
+    assert np.abs(nav - vehicle_chains["ordered"].nav[1:]).max() > 1.0
+
+
+def test_libcosim_runs_the_vehicle_ssp_with_its_parameters(vehicle_dir, vehicle_chains):
+    """GGVehicleSystem.ssp: the same run (2 s), so libcosim applied the parameter
+    bindings (the navigator's start is not its default)."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    n = 200
+    ex = CosimExecution.from_ssp_file(str(vehicle_dir / "GGVehicleSystem.ssp"),
+                                      step_size=int(round(STEP * 1e9)))
+    nav = _libcosim_nav(ex, n)
+    del ex
+    np.testing.assert_array_equal(nav, vehicle_chains["jacobi, libcosim clock"].nav[1:n + 1])
+
+
+def test_libcosim_with_the_vehicle_sensor_container_is_the_ordered_chain(vehicle_dir,
+                                                                         vehicle_chains):
+    """The remedy: libcosim on GGVehicleSystemOrdered.xml (the container of the vehicle
+    and GGSensor → the navigator) is the ordered chain bit for bit: no lag. The
+    container steps its FMUs on its own clock, t = k·h and step h, the chain's."""
+    from libcosimpy.CosimExecution import CosimExecution
+
+    ex = CosimExecution.from_osp_config_file(str(vehicle_dir / "GGVehicleSystemOrdered.xml"))
+    nav = _libcosim_nav(ex, V_STEPS)
+    del ex
+    ordered = vehicle_chains["ordered"]
+    np.testing.assert_array_equal(nav, ordered.nav[1:])
+    chain = _chain()
+    assert chain.peak_errors(ordered)["position"] < 1e-6                     # m
+    assert chain.peak_errors(vehicle_chains["jacobi"])["position"] > 1.0      # m, the lag
