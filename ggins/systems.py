@@ -454,11 +454,13 @@ def _container_needs(system: System, r: _Resolved, python: list) -> str:
     """What a host needs for the container, in one sentence."""
     if not python:
         return "needs nothing besides the FMU"
-    which = ", ".join(f"{n} ({r.md[n].modelName})" for n in python)
-    native = [c.name for c in system.components if c.name not in python]
-    rest = (f"; {', '.join(native)} inside {'is' if len(native) == 1 else 'are'} native "
-            "and need no Python" if native else "")
-    return f"needs a Python 3.11 with numpy for the pythonfmu FMUs inside: {which}{rest}"
+    models = [r.md[n].modelName for n in python]
+    which = (f"{models[0]} (a pythonfmu FMU)" if len(models) == 1 else
+             f"{', '.join(models[:-1])} and {models[-1]} (pythonfmu FMUs)")
+    native = [("the navigator inside is the native one" if c.name == NAV else
+               f"{r.md[c.name].modelName} inside is native") + " and needs no Python"
+              for c in system.components if c.name not in python]
+    return "; ".join([f"needs a Python 3.11 with numpy for {which}", *native])
 
 
 def _finish_container(fmu: Path, system: System, r: _Resolved, needs: str,
