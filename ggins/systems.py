@@ -58,8 +58,9 @@ from pathlib import Path
 from xml.etree import ElementTree as ET
 
 from ggins import INPUT_NAMES, __version__
-from ggins.system import (DEFAULT_STEP, NAV, SENSOR, TRUTH, VEHICLE, Component, Connection,
-                          System, sensor_system, truth_system)
+# The instance names and the step are ggins.system's (TRUTH, NAV, … re-exported here).
+from ggins.system import (DEFAULT_STEP, NAV, SENSOR, TRUTH, VEHICLE, Component,  # noqa: F401
+                          Connection, System, sensor_system, truth_system)
 
 #: Stop time written as the default experiment [s].
 DEFAULT_STOP = 60.0
