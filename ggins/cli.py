@@ -207,7 +207,41 @@ def cmd_build(args) -> int:
                 from None
         for p in written.values():
             say(f"wrote {p.resolve()}")
+    if args.vehicle:
+        for p in _vehicle_systems(args.vehicle, out).values():
+            say(f"wrote {p.resolve()}")
     return EXIT_OK
+
+
+def _vehicle_systems(name: str, out: Path) -> dict[str, Path]:
+    """The system files of a vehicle scenario (ggins.systems.write_vehicle_systems): its
+    vehicle FMU and parameters, GGSensor configured from its [earth] and [gradiometer],
+    its step and duration; the navigator starts from the vehicle's state at t = 0."""
+    import os
+
+    from ggins import sensor, vehicle
+    from ggins.scenario import ScenarioError, load
+    from ggins.systems import write_vehicle_systems
+    try:
+        sc = load(name)
+    except ScenarioError as exc:
+        raise UsageError(str(exc)) from None
+    if sc.motion_kind != "vehicle":
+        raise UsageError(f"--vehicle {name}: its motion is not a vehicle FMU "
+                         f"([trajectory] kind = \"VehicleFMU\")")
+    try:
+        fmu = vehicle.resolve(sc.trajectory, sc.source, out)
+    except FileNotFoundError as exc:
+        raise UsageError(str(exc)) from None
+    reals, earth, seed = sensor.parameters_of(sc.field, sc.gradiometer, sc.step)
+    try:
+        return write_vehicle_systems(out, os.path.relpath(fmu, out),
+                                     vehicle_parameters=sc.trajectory.parameters,
+                                     sensor_parameters=dict(reals, earth=earth, seed=seed),
+                                     step=sc.step, stop_time=sc.duration)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"cannot write the vehicle system files into {out}: {exc}") \
+            from None
 
 
 def cmd_validate(args) -> int:
@@ -315,6 +349,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", metavar="DIR", help="output folder (default: build/fmu)")
     b.add_argument("--no-systems", action="store_true",
                    help="only the FMUs (no OSP, SSP or container files)")
+    b.add_argument("--vehicle", metavar="SCENARIO",
+                   help="also the system files of a vehicle scenario (e.g. vehicle: "
+                        "GGVehicleSystem.xml/.ssp, GGVehicleSensor.fmu, "
+                        "GGVehicleSystemOrdered.xml; docs/systems.md)")
     b.set_defaults(func=cmd_build)
 
     v = sub.add_parser("validate", help="validate the built FMUs with fmpy")

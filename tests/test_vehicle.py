@@ -216,3 +216,25 @@ def test_a_vehicle_scenario_without_its_fmu_or_in_process_is_a_usage_error(tmp_p
     assert "RigidBodyVehicle.fmu" in err and "pythonfmu build -f examples/vehicle" in err
     assert cli.main(["run", "vehicle", "--in-process", "--out", str(tmp_path / "o")]) == 2
     assert "drop --in-process" in capsys.readouterr().err
+
+
+def test_ggins_build_writes_the_vehicle_scenarios_system_files(vehicle_fmu, built_fmus,
+                                                               tmp_path, monkeypatch, capsys):
+    """ggins build --vehicle vehicle: the four files of docs/systems.md, GGSensor set to
+    the scenario's Earth (J3 = J4 = 0), the navigator to the vehicle's start."""
+    import shutil
+    import zipfile
+    from ggins import cli
+    out = tmp_path / "fmu"
+    shutil.copytree(built_fmus, out)
+    monkeypatch.setattr(cli, "_build_fmus", lambda fmu_dir, models=None: {})  # built already
+    assert cli.main(["build", "--out", str(out), "--no-systems", "--vehicle", "vehicle"]) == 0
+    said = capsys.readouterr().out
+    for name in ("GGVehicleSystem.xml", "GGVehicleSystem.ssp", "GGVehicleSensor.fmu",
+                 "GGVehicleSystemOrdered.xml"):
+        assert f"wrote {(out / name).resolve()}" in said and (out / name).is_file()
+    osp = (out / "GGVehicleSystem.xml").read_text()
+    assert 'variable="J3"' in osp and 'variable="J4"' in osp and 'variable="v0_x"' in osp
+    assert zipfile.ZipFile(out / "GGVehicleSystem.ssp").testzip() is None
+    assert cli.main(["build", "--out", str(out), "--no-systems", "--vehicle", "flight"]) == 2
+    assert "not a vehicle FMU" in capsys.readouterr().err
