@@ -10,7 +10,8 @@ what is accepted, so a field added to a core class is immediately a valid key::
     record_interval = 0.1     # [s]    rows written to the results file; whole steps
 
     [trajectory]              # ggins.trajectory.<kind>(**fields)
-    kind = "Flight"
+    kind = "Flight"           # or "Recorded" with file = "<csv>" (ggins.external.Recorded;
+                              # relative to the scenario file's folder)
 
     [earth]                   # ggins.gravity.GravityField(base=<model>(**fields),
     model = "ZonalEarth"      #                            anomalies=..., omega_e=...)
@@ -196,7 +197,15 @@ class Scenario:
                                     f"number of seconds, got {value!r}")
         new = dataclasses.replace(self, **{k: float(v) for k, v in changes.items()
                                            if v is not None})
-        problem = _grid_problem(new, given={k for k, v in changes.items() if v is not None})
+        given = {k for k, v in changes.items() if v is not None}
+        problem = _grid_problem(new, given)
+        if problem is None and hasattr(new.trajectory, "run_problem"):
+            found = new.trajectory.run_problem(new.duration, new.step)   # a recording
+            if found:
+                key, why = found
+                value = timegrid.text(getattr(new, key))
+                problem = (f"{_option(key)} {value}" if key in given
+                           else f"the scenario's {key} ({value} s, {new.source})") + f": {why}"
         if problem:
             raise ScenarioError(problem)
         return new
@@ -454,6 +463,31 @@ def trajectory_kinds() -> dict[str, type]:
             and obj.__module__ == mod.__name__}
 
 
+def _recorded_kind() -> type:
+    from ggins.external import Recorded
+    return Recorded
+
+
+def _all_trajectory_kinds() -> dict[str, type]:
+    """The kinds a ``[trajectory]`` table may name: the built-in ones and ``Recorded``
+    (``ggins.external``: the rows of a recording, ``file`` a CSV path)."""
+    return {**trajectory_kinds(), "Recorded": _recorded_kind()}
+
+
+def _recorded(cls: type, table: dict, ctx: _Ctx) -> Any:
+    """A Recorded trajectory: its ``file`` resolved against the scenario file's folder
+    (the current folder for a scenario given as text), read and checked; a problem is
+    reported at ``trajectory.file``."""
+    kwargs = _kwargs(cls, table, "trajectory", ctx, extra=("kind",))
+    file = Path(kwargs["file"])
+    if not file.is_absolute() and not ctx.source.startswith("<"):
+        file = Path(ctx.source).parent / file
+    try:
+        return cls(file=str(file))
+    except ValueError as exc:
+        raise ctx.error("trajectory.file", str(exc)) from None
+
+
 def earth_models() -> dict[str, type]:
     """Base gravity models of ggins.gravity (dataclasses with ``gravitation``,
     other than the GravityField container and the BuriedMass anomaly)."""
@@ -514,8 +548,15 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
 
     # [trajectory]
     tt = _table(doc, "trajectory", ctx, required=True)
-    tcls = _choose(trajectory_kinds(), tt, "kind", "trajectory", ctx)
-    trajectory = _build(tcls, tt, "trajectory", ctx, extra=("kind",))
+    tcls = _choose(_all_trajectory_kinds(), tt, "kind", "trajectory", ctx)
+    if tcls is _recorded_kind():
+        trajectory = _recorded(tcls, tt, ctx)
+        problem = trajectory.run_problem(run.duration, run.step)
+        if problem:
+            key, why = problem
+            raise ctx.error(key, f"{timegrid.text(getattr(run, key))} s: {why}")
+    else:
+        trajectory = _build(tcls, tt, "trajectory", ctx, extra=("kind",))
 
     # [earth] = GravityField(base=<model>(...), anomalies=(BuriedMass...), omega_e)
     et = _table(doc, "earth", ctx, required=True)
