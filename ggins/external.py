@@ -19,7 +19,7 @@ flight test or another simulator can drive the navigator (``docs/recorded.md``):
   digits always do), so what is read is what was written, bit for bit.
 * **Times**: one row per step, row k at t_k = k·h exactly: the double nearest the
   decimal k·h (:func:`ggins.timegrid.times`; h is the decimal written for t_1), from
-  t_0 = 0. So 0.03, not 0.030000000000000002 (3 * 0.01): write k / 100 at 100 Hz,
+  t_0 = 0. So 0.35, not 0.35000000000000003 (35 * 0.01): write k / 100 at 100 Hz,
   never an accumulated t += h.
 
 Reading checks all of it and names the file, the line (the header is line 1, row k
@@ -187,7 +187,7 @@ def _locate(path, fallback: str) -> RecordingError:
         for lineno, line in enumerate(f, start=2):
             line = line.rstrip("\n")
             if not line.strip():
-                return _error(path, lineno, None, "an empty line: every line after the "
+                return _error(path, lineno, "t", "an empty line: every line after the "
                               "header is one sample")
             fields = line.split(",")
             if len(fields) < n:
@@ -219,27 +219,27 @@ def _check(data: np.ndarray, path) -> None:
     """Check the rows of a recording (n, 20): finite, times k·h from 0, unit quaternions."""
     n = len(data)
     if n < 2:
-        raise _error(path, None, None, f"{n} row{'s' if n != 1 else ''}: a recording needs "
-                     "at least two (t = 0 and t = h, which sets the step)")
+        raise _error(path, n + 2, "t", f"no row {n}: a recording needs at least two rows "
+                     "(t = 0 and t = h, which sets the step)")
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise _error(path, i + 2, COLUMNS[j], f"{data[i, j]!r} is not finite")
+        raise _error(path, i + 2, COLUMNS[j], f"{float(data[i, j])!r} is not finite")
     t = data[:, 0]
     if t[0] != 0.0:
-        raise _error(path, 2, "t", f"the first time is {t[0]!r} s: a recording starts at "
+        raise _error(path, 2, "t", f"the first time is {float(t[0])!r} s: a recording starts at "
                      "t = 0")
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
         i = back[0] + 1
-        raise _error(path, i + 2, "t", f"{t[i]!r} s after {t[i - 1]!r} s (line {i + 1}): "
+        raise _error(path, i + 2, "t", f"{float(t[i])!r} s after {float(t[i - 1])!r} s (line {i + 1}): "
                      "times must increase strictly")
     h = float(t[1])
     grid = timegrid.times(np.arange(n), h)
     off = np.flatnonzero(t != grid)
     if off.size:
         k = int(off[0])
-        raise _error(path, k + 2, "t", f"{t[k]!r} s, expected {grid[k]!r} s: row k is at "
+        raise _error(path, k + 2, "t", f"{float(t[k])!r} s, expected {float(grid[k])!r} s: row k is at "
                      f"t = k·h, the double nearest the decimal {k}·{timegrid.text(h)} s "
                      f"(h = {timegrid.text(h)} s from line 3; t is never accumulated)")
     q = data[:, 10:14]
@@ -247,7 +247,7 @@ def _check(data: np.ndarray, path) -> None:
     off = np.flatnonzero(~(np.abs(norm - 1.0) <= QUATERNION_TOLERANCE))
     if off.size:
         i = int(off[0])
-        raise _error(path, i + 2, "q_w q_x q_y q_z", f"|q| = {norm[i]!r}: the attitude "
+        raise _error(path, i + 2, "q_w q_x q_y q_z", f"|q| = {float(norm[i])!r}: the attitude "
                      f"quaternion must be unit to {QUATERNION_TOLERANCE:g}")
 
 
@@ -272,7 +272,7 @@ def read_kinematics(path) -> tuple[np.ndarray, Kinematics]:
         raise _error(path, None, None, f"cannot read: {getattr(exc, 'strerror', None) or exc}"
                      ) from None
     if not header.strip():
-        raise _error(path, 1, None, f"no header: the first line is {','.join(COLUMNS)}")
+        raise _error(path, 1, 1, f"no header: the first line is {','.join(COLUMNS)}")
     _header(path, header)
     import warnings
     try:
