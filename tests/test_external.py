@@ -291,6 +291,25 @@ def test_the_recorded_flight_navigates_as_the_built_in_flight_bit_for_bit(record
     assert 0 < err < 1e-6                                  # m: a real run, near the floor
 
 
+def test_the_navigator_is_no_more_right_than_acc_and_dw_are_derivatives(tmp_path,
+                                                                       recorded_flight):
+    """What docs/recorded.md says of a logger's acc and dw: finite differences of v and
+    w (numpy.gradient at the step) in place of the exact derivatives."""
+    sc, path = recorded_flight
+    t, kin = read_kinematics(path)
+
+    def peak(**change):
+        twin = external.write_kinematics(tmp_path / "twin.csv", t, kin._replace(**change))
+        _, states, out = chain(Recorded(str(twin)), sc, sc.n_steps)
+        return np.linalg.norm(out[6:, 0:3] - states[6:, 0:3], axis=1).max()
+
+    exact = peak()
+    acc = peak(acc_e=np.gradient(kin.v_e, sc.step, axis=0))
+    dw = peak(dw_b=np.gradient(kin.w_b, sc.step, axis=0))
+    # measured: 2.2e-8 m, 4.5e-5 m, 8.6 m (the figures of docs/recorded.md)
+    assert exact < 1e-7 and 1e-5 < acc < 1e-4 and 1.0 < dw < 100.0, (exact, acc, dw)
+
+
 def test_the_master_in_process_navigates_a_recording_as_the_chain(tmp_path, recorded_flight):
     sc, path = recorded_flight
     rec = loads(_scenario_text(str(path)), source=str(tmp_path / "rec.toml"))
@@ -353,11 +372,18 @@ def _doc_script():
     return found[0]
 
 
+SCRIPT_RUN = 'scenario.load("flight").with_run(duration=60)'
+
+
+@pytest.mark.parametrize("run", [SCRIPT_RUN, 'scenario.load("noisy_flight").with_run(duration=2)'])
 def test_the_fmpy_script_gives_the_in_process_chains_errors_bit_for_bit(built_fmus, tmp_path,
-                                                                       monkeypatch, capsys):
+                                                                       monkeypatch, capsys, run):
+    # noisy_flight: the readings at t_k carry the noise of sample k, as in process.
     (tmp_path / "build").mkdir()
     (tmp_path / "build" / "fmu").symlink_to(built_fmus)
-    (tmp_path / "script.py").write_text(_doc_script())
+    script = _doc_script()
+    assert SCRIPT_RUN in script
+    (tmp_path / "script.py").write_text(script.replace(SCRIPT_RUN, run))
     monkeypatch.chdir(tmp_path)
     ns = runpy.run_path(str(tmp_path / "script.py"), run_name="__main__")
     printed = capsys.readouterr().out
@@ -372,5 +398,23 @@ def test_the_fmpy_script_gives_the_in_process_chains_errors_bit_for_bit(built_fm
     dv = np.linalg.norm(out[:, 3:6] - states[:, 3:6], axis=1)
     assert np.array_equal(ns["dr"], dr) and np.array_equal(ns["dv"], dv)
     assert printed == f"peak |dr| {dr[6:].max():.2e} m, |dv| {dv[6:].max():.2e} m/s\n"
-    # and the built-in flight gives the same
-    assert np.array_equal(chain(sc.trajectory, sc, n)[2], out)
+    if sc.name == "flight":                   # and the built-in flight gives the same
+        assert np.array_equal(chain(sc.trajectory, sc, n)[2], out)
+
+
+def test_fmpy_records_a_feedthrough_fmus_outputs_of_the_inputs_a_step_before(built_fmus,
+                                                                           tmp_path):
+    """Why the script shifts GGSensor's table: fed the recording as it is, the row fmpy
+    records at t_k holds the readings of the kinematics at t_k-1."""
+    from fmpy import simulate_fmu
+    from fmpy.util import read_csv
+
+    sc = load("flight").with_run(duration=0.5)
+    rec = Recorded(str(record(sc, tmp_path / "flight.csv")))
+    p, earth, seed = sn.parameters_of(sc.field, sc.gradiometer, sc.step)
+    y = simulate_fmu(str(built_fmus / "GGSensor.fmu"), stop_time=sc.duration,
+                     output_interval=sc.step, input=read_csv(rec.file), output=INPUT_NAMES,
+                     start_values={**p, "earth": earth, "seed": seed})
+    got = np.column_stack([y[c] for c in INPUT_NAMES])
+    readings = chain(rec, sc, sc.n_steps)[0]
+    assert np.array_equal(got[0], readings[0]) and np.array_equal(got[1:], readings[:-1])
