@@ -231,17 +231,18 @@ def _check(data: np.ndarray, path) -> None:
                      "t = 0")
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
-        i = back[0] + 1
-        raise _error(path, i + 2, "t", f"{float(t[i])!r} s after {float(t[i - 1])!r} s (line {i + 1}): "
-                     "times must increase strictly")
+        i = int(back[0]) + 1
+        raise _error(path, i + 2, "t", f"{t.item(i)!r} s after {t.item(i - 1)!r} s (line "
+                     f"{i + 1}): times must increase strictly")
     h = float(t[1])
     grid = timegrid.times(np.arange(n), h)
     off = np.flatnonzero(t != grid)
     if off.size:
         k = int(off[0])
-        raise _error(path, k + 2, "t", f"{float(t[k])!r} s, expected {float(grid[k])!r} s: row k is at "
-                     f"t = k·h, the double nearest the decimal {k}·{timegrid.text(h)} s "
-                     f"(h = {timegrid.text(h)} s from line 3; t is never accumulated)")
+        raise _error(path, k + 2, "t", f"{t.item(k)!r} s, expected {grid.item(k)!r} s: row k "
+                     f"is at t = k·h, the double nearest the decimal {k}·{timegrid.text(h)} s "
+                     f"(h = {timegrid.text(h)} s, from line 3: compute each t from k, never by "
+                     "adding h)")
     q = data[:, 10:14]
     norm = np.sqrt(np.einsum("ij,ij->i", q, q))
     off = np.flatnonzero(~(np.abs(norm - 1.0) <= QUATERNION_TOLERANCE))
