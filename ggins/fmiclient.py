@@ -91,19 +91,21 @@ class Slave:
     """One co-simulation instance of an FMU (FMI 2.0 or 3.0).
 
     ``variables``: {name: fmpy ModelVariable}; ``fmi``: 2 or 3; ``log``: the FMU's
-    messages, (status, text), the last ``keep_log`` of them.
+    messages, (status, text), the last ``keep_log`` of them (``keep_log=None``: all of
+    them, in a list, which slices).
     Life cycle: ``Slave(...)`` instantiates; :meth:`enter_initialisation` (start time,
     parameters) and :meth:`exit_initialisation`, or both at once with
     :meth:`initialise`; :meth:`step`; :meth:`close`.
     """
 
     def __init__(self, fmu_path, instance_name: str = "instance", *, unzip_dir=None,
-                 keep_log: int = 200):
+                 keep_log: int | None = 200):
         from fmpy import extract, read_model_description
 
         self.path = Path(fmu_path)
         self.name = instance_name
-        self.log: deque[tuple[int, str]] = deque(maxlen=keep_log)
+        self.log: deque[tuple[int, str]] | list[tuple[int, str]] = (
+            [] if keep_log is None else deque(maxlen=keep_log))
         self._fmu = None
         self._instantiated = False
         self._own_unzip = unzip_dir is None
@@ -143,15 +145,16 @@ class Slave:
             from fmpy import calloc, free
 
             def logger(component, instance, status, category, message):
-                self._logged(status, message)
+                # The message is a printf format; the arguments of a variadic call
+                # cannot reach Python, so it is taken as a format without any: '%%' is
+                # '%'. (fmpy's formatting proxy keeps one logger for the whole process:
+                # the last instance's, which then receives every instance's messages.)
+                self._logged(status, message.replace(b"%%", b"%") if message else message)
 
             cb = fmi2CallbackFunctions()
             cb.logger = fmi2CallbackLoggerTYPE(logger)
             cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-            with contextlib.suppress(Exception):      # formats variadic messages
-                from fmpy.logging import addLoggerProxy
-                addLoggerProxy(ctypes.byref(cb))
             self._callbacks = cb
             f = self._fmu = FMU2Slave(guid=md.guid, unzipDirectory=self._unzip,
                                       modelIdentifier=identifier, instanceName=self.name)
@@ -316,6 +319,17 @@ class Slave:
             return self._do_step(t, h)
         except Exception as exc:
             raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
+
+    def step_status(self, t: float, h: float) -> int:
+        """doStep from t [s] over h [s], returning the FMI status whatever it is (OK,
+        WARNING, DISCARD, ERROR, ...; the log says why) instead of raising: for a host
+        that retries a discarded step, and for tests of the refusals."""
+        try:
+            return self._do_step(t, h)
+        except Exception as exc:
+            if getattr(exc, "status", None) is None:
+                raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
+            return exc.status
 
     def _log_tail(self, n: int = 5) -> str:
         tail = "; ".join(f"[{STATUS[s] if 0 <= s < len(STATUS) else s}] {m}"

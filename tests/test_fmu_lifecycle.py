@@ -6,91 +6,69 @@ outputs valid after initialisation, non-finite inputs discarded without a state
 change, invalid parameters refused with a logged message, exceptions logged.
 """
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import extract, read_model_description
-from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import (FMU2Slave, calloc, fmi2CallbackAllocateMemoryTYPE,
-                       fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
-                       fmi2CallbackLoggerTYPE, free)
 
 import ggins
 from ggins import INPUT_NAMES, OUTPUT_NAMES
+from ggins.fmiclient import DISCARD, ERROR, OK, Slave
 from ggins.navigator import Navigator
 from ggins.scenario import load
 from ggins.truth import TruthStream
 
 H = 0.01
-OK, DISCARD, ERROR = 0, 2, 3
+#: {FMU file: (model description, folder it is extracted to)}, for the session.
 _EXTRACTED = {}
 
 
-class Host:
-    """One FMU instance driven through fmpy.fmi2.FMU2Slave, its log captured.
+class Host(Slave):
+    """One FMU instance (FMI 2.0 or 3.0) on the project's FMI client, with the tests'
+    conveniences: values as lists, ``step`` returning the FMI status, every message kept
+    in ``log`` (a list of (status, text)), ``var``/``vr``/``md`` by name.
 
-    ``log`` holds (status, message) for every message the FMU sent.
+    An FMU file is extracted once per session, beside it (a test folder, not the system
+    temp folder); an extracted folder is used as it is. Names are FMI 2.0 scalar names;
+    on an FMI 3.0 FMU they must cover whole arrays, in order (``INPUT_NAMES``,
+    ``OUTPUT_NAMES``), and parameters that are arrays are set whole (``r0=[x, y, z]``).
     """
 
     def __init__(self, fmu_path, name="inst"):
-        fmu_path = str(fmu_path)
-        if fmu_path not in _EXTRACTED:   # beside the FMU (a test folder), not in the system temp
-            where = extract(fmu_path, unzipdir=fmu_path.removesuffix(".fmu") + ".extracted")
-            _EXTRACTED[fmu_path] = (read_model_description(fmu_path), where)
-        self.md, where = _EXTRACTED[fmu_path]
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.var = {v.name: v for v in self.md.modelVariables}
-        self.log = []
-        self._cb = fmi2CallbackFunctions()
-        self._cb.logger = fmi2CallbackLoggerTYPE(self._logger)
-        self._cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=where,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier,
-                             instanceName=name)
-        self.fmu.instantiate(callbacks=self._cb, loggingOn=True)
-
-    def _logger(self, env, instance, status, category, message):
-        self.log.append((status, message.decode("utf-8", "replace")))
+        path = Path(fmu_path)
+        if not path.is_dir():
+            if str(path) not in _EXTRACTED:
+                where = extract(str(path), unzipdir=str(path.with_suffix(".extracted")))
+                _EXTRACTED[str(path)] = (read_model_description(str(path)), where)
+            path = Path(_EXTRACTED[str(path)][1])
+        super().__init__(path, name, keep_log=None)
+        self.md, self.var = self.model_description, self.variables
+        self.vr = {n: v.valueReference for n, v in self.variables.items()}
+        self._blocks = {}
 
     def messages(self, min_status=0):
         return [m for s, m in self.log if s >= min_status]
 
     def init(self, start=0.0, **params):
-        """setupExperiment, parameters, enter/exit initialisation mode."""
-        f = self.fmu
-        f.setupExperiment(startTime=start)
-        for name, value in params.items():
-            t = self.var[name].type
-            if t == "String":
-                f.setString([self.vr[name]], [value])
-            elif t == "Integer":
-                f.setInteger([self.vr[name]], [value])
-            else:
-                f.setReal([self.vr[name]], [value])
-        f.enterInitializationMode()
-        f.exitInitializationMode()
+        """Start time and parameters, enter and exit Initialization Mode."""
+        self.initialise(params, start)
+
+    def _block(self, kind, names):
+        key = (kind, tuple(names))
+        if key not in self._blocks:
+            self._blocks[key] = (self.outputs if kind == "get" else self.inputs)(key[1])
+        return self._blocks[key]
 
     def set(self, names, values):
-        self.fmu.setReal([self.vr[n] for n in names], list(values))
+        self._block("set", names).write(values)
 
     def get(self, names=OUTPUT_NAMES):
-        return self.fmu.getReal([self.vr[n] for n in names])
+        return self._block("get", names).read().tolist()
 
     def step(self, t, h=H):
-        """doStep; return the FMI status (0 ok, 2 discard, ...)."""
-        try:
-            self.fmu.doStep(t, h)
-            return OK
-        except FMICallException as exc:
-            return exc.status
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-        except FMICallException:
-            pass
-        self.fmu.freeInstance()
+        """doStep; the FMI status (OK, DISCARD, ERROR, ...), not an exception."""
+        return self.step_status(t, h)
 
 
 @pytest.fixture(scope="module")
@@ -437,7 +415,7 @@ def test_exceptions_inside_callbacks_are_logged_with_their_message(nav, truth, m
     assert nav.step(0.0) == DISCARD
     assert truth.step(0.0) == DISCARD
     for host in (nav, truth):
-        assert any("RuntimeError: injected failure 1998" in m for m in host.messages(ERROR))
+        assert any("RuntimeError: injected failure 1998" in m for m in host.messages(ERROR)), host.log
     monkeypatch.setattr(ggins.navigator.Navigator, "get_state", boom)
     state = nav.fmu.getFMUstate()
     assert any("getFMUstate" in m and "injected failure" in m for m in nav.messages(ERROR))

@@ -32,6 +32,7 @@ from hypothesis import strategies as st
 
 from ggins import INPUT_NAMES, OUTPUT_NAMES, cbuild, fmubuild, fmudocs, fmustate, nativebuild
 from ggins import variables
+from ggins.fmiclient import FMIError
 from ggins.fmustate import Field, counts
 from ggins.navigator import Navigator
 from ggins.scenario import load
@@ -371,45 +372,7 @@ def test_bare_host_survives_any_serialized_state(bare_host, native, tmp_path):
         assert lo <= accepted <= hi, (name, r.stdout)
 
 
-# --------------------------------------------------------------- FMI through fmpy, both
-
-class Host3(Host):
-    """One native FMI 3.0 instance through fmpy's FMU3Slave, its log captured: the FMI
-    2.0 Host's methods (set/get by FMI 2.0 name, step -> status, close)."""
-
-    def __init__(self, folder, name="nav3"):
-        from fmpy.fmi3 import FMU3Slave
-        self.md = read_model_description(str(folder))
-        self.var = {v.name: v for v in self.md.modelVariables}
-        self.groups = {g.name: g for g in variables.NAVIGATOR.groups}
-        self.log = []
-        self.fmu = FMU3Slave(guid=self.md.guid, unzipDirectory=str(folder), instanceName=name,
-                             modelIdentifier=self.md.coSimulation.modelIdentifier)
-        self.fmu.instantiate(loggingOn=True, logMessage=self._logger)
-
-    def _logger(self, env, status, category, message):
-        self.log.append((status, message.decode("utf-8", "replace")))
-
-    def init(self, start=0.0, **params):
-        self.fmu.enterInitializationMode(startTime=start)
-        for name, value in params.items():
-            self.fmu.setFloat64([self.var[name].valueReference], list(np.ravel(value)))
-        self.fmu.exitInitializationMode()
-
-    def set(self, names, values):
-        assert list(names) == list(INPUT_NAMES)
-        self.fmu.setFloat64([self.var["a"].valueReference], list(values))
-
-    def get(self, names=OUTPUT_NAMES):
-        assert list(names) == list(OUTPUT_NAMES)
-        outs = [g for g in self.groups.values() if g.causality == "output"]
-        return self.fmu.getFloat64([self.var[g.name].valueReference for g in outs],
-                                   len(OUTPUT_NAMES))
-
-
-def make_host(fmi, native, unzipped, name="inst"):
-    return Host(native[2], name) if fmi == 2 else Host3(unzipped[3], name)
-
+# --------------------------------------------------- FMI through the FMI client, both
 
 def _params(fmi, init):
     """Navigator(**init) arguments as parameters of the FMI ``fmi`` FMU."""
@@ -438,12 +401,12 @@ def _unhex(values):
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_fmus_reproduce_the_golden_600_s_run(native, unzipped, fmi):
+def test_fmus_reproduce_the_golden_600_s_run(native, fmi):
     g = _golden("flight_600s.json")
     init = {k: (float.fromhex(v) if isinstance(v, str) else _unhex(v))
             for k, v in g["init"].items()}
     readings = np.fromfile(GOLDEN / g["readings_file"], "<f8").reshape(g["steps"], 18)
-    host = make_host(fmi, native, unzipped)
+    host = Host(native[fmi])
     try:
         host.init(**_params(fmi, init))
         out = _drive(host, readings, float.fromhex(g["h"]))
@@ -454,11 +417,11 @@ def test_fmus_reproduce_the_golden_600_s_run(native, unzipped, fmi):
 
 @pytest.mark.parametrize("fmi", [2, 3])
 @pytest.mark.parametrize("scenario", ["flight", "tumbling"])
-def test_fmus_reproduce_the_golden_start_up(native, unzipped, fmi, scenario):
+def test_fmus_reproduce_the_golden_start_up(native, fmi, scenario):
     g = _golden("startup.json")[scenario]
     init = {k: (float.fromhex(v) if isinstance(v, str) else _unhex(v))
             for k, v in g["init"].items()}
-    host = make_host(fmi, native, unzipped)
+    host = Host(native[fmi])
     try:
         host.init(**_params(fmi, init))
         out = _drive(host, [_unhex(s["readings"]) for s in g["steps"][1:]],
@@ -491,9 +454,8 @@ def test_tumbling_body_120_s_through_the_fmu_equals_the_python_navigator(native)
     ({"q0_w": 2.0}, ["unit quaternion"]), ({"r0_x": math.nan}, ["not finite: r0_x = nan"]),
     ({"v0_y": math.inf}, ["v0_y = inf"]), ({"omega_e": math.nan}, ["omega_e = nan"]),
 ])
-def test_invalid_parameters_make_exit_initialization_return_error(native, unzipped, fmi,
-                                                                  params, words):
-    host = make_host(fmi, native, unzipped)
+def test_invalid_parameters_make_exit_initialization_return_error(native, fmi, params, words):
+    host = Host(native[fmi])
     try:
         if fmi == 3:          # the same scalar, in its array
             (name, value), = params.items()
@@ -501,7 +463,7 @@ def test_invalid_parameters_make_exit_initialization_return_error(native, unzipp
             array = [float(fmubuild.navigator_defaults()[e]) for e in g.elements]
             array[g.elements.index(name)] = value
             params = {g.name: array}
-        with pytest.raises(FMICallException) as exc:
+        with pytest.raises(FMIError) as exc:
             host.init(**params)
         assert exc.value.status == ERROR
         msg = [m for m in host.messages(ERROR) if "ExitInitializationMode" in m]
@@ -586,9 +548,9 @@ def test_a_native_state_holds_the_documented_fields(native):
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_a_serialized_state_continues_bit_for_bit_in_a_fresh_instance(native, unzipped, fmi):
+def test_a_serialized_state_continues_bit_for_bit_in_a_fresh_instance(native, fmi):
     readings = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.3).readings
-    a, b = make_host(fmi, native, unzipped, "a"), make_host(fmi, native, unzipped, "b")
+    a, b = Host(native[fmi], "a"), Host(native[fmi], "b")
     try:
         a.init()
         _drive(a, readings[:9], H)
@@ -659,9 +621,9 @@ def test_refused_states_say_why_and_change_nothing(built_fmus, native):
         h.close()
 
 
-def test_the_fmi2_and_fmi3_fmus_refuse_each_others_states(native, unzipped):
+def test_the_fmi2_and_fmi3_fmus_refuse_each_others_states(native):
     blob2 = _blob_after(native[2], 3)
-    h = Host3(unzipped[3], "fmi3")
+    h = Host(native[3], "fmi3")
     try:
         h.init()
         with pytest.raises(FMICallException):
@@ -807,7 +769,7 @@ def test_the_container_runs_with_the_native_navigator(system_dir):
 # --------------------------------------------------------------------------- the build
 
 @pytest.mark.parametrize("fmi", [2, 3])
-def test_the_source_fmu_compiles_alone_with_the_same_results(native, unzipped, tmp_path, fmi):
+def test_the_source_fmu_compiles_alone_with_the_same_results(native, tmp_path, fmi):
     """sources/ alone, compiled into a fresh library, gives the shipped FMU's results."""
     fresh = tmp_path / "fmu"
     with zipfile.ZipFile(native[fmi]) as z:
@@ -823,11 +785,7 @@ def test_the_source_fmu_compiles_alone_with_the_same_results(native, unzipped, t
     cbuild.compile_shared([fresh / "sources" / u for u in units], binary,
                           include_dirs=[fresh / "sources"])
     run = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=2.0)
-    if fmi == 2:                        # the FMI 2.0 host takes an FMU file
-        with zipfile.ZipFile(tmp_path / "fresh.fmu", "w") as z:
-            for p in sorted(fresh.rglob("*")):
-                z.write(p, p.relative_to(fresh).as_posix())
-    host = Host(tmp_path / "fresh.fmu", "fresh") if fmi == 2 else Host3(fresh, "fresh")
+    host = Host(fresh, "fresh")                   # the extracted folder, as it is
     try:
         host.init()
         out = _drive(host, run.readings[:-1], H)
@@ -864,9 +822,9 @@ def test_native_builds_are_reproducible_and_staleness_is_seen(native, tmp_path):
     assert nativebuild.stale_native(tmp_path, {**defaults, "L": 0.2}) == [2, 3]
 
 
-def test_fmi3_discards_a_non_finite_input_and_a_changed_step(unzipped):
+def test_fmi3_discards_a_non_finite_input_and_a_changed_step(native):
     readings = fmudocs.reference_run(fmubuild.navigator_defaults(), duration=0.1).readings
-    h = Host3(unzipped[3], "fmi3")
+    h = Host(native[3], "fmi3")
     try:
         h.init()
         _drive(h, readings[:3], H)
