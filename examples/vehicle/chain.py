@@ -18,7 +18,6 @@ consistency (consistency.py).
 from __future__ import annotations
 
 import argparse
-import shutil
 import sys
 import time
 from pathlib import Path
@@ -83,81 +82,43 @@ def run_in_process(duration, h=0.01, substeps=4, order="ordered", body=None):
     return Run(h, U, A, Y)
 
 
-class FMU:
-    """One FMU instance on fmpy's low-level API; its log kept in ``log``."""
-
-    def __init__(self, path, name):
-        from fmpy import extract, instantiate_fmu, read_model_description
-        self.md = read_model_description(str(path))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.types = {v.name: v.type for v in self.md.modelVariables}
-        self.log = []
-        self._dir = extract(str(path))
-        logger = lambda c, i, status, cat, msg: self.log.append((status, msg.decode()))  # noqa: E731
-        self.fmu = instantiate_fmu(self._dir, self.md, "CoSimulation", logger=logger,
-                                   debug_logging=True)
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-
-    def set(self, names, values):
-        self.fmu.setReal([self.vr[n] for n in names], [float(x) for x in values])
-
-    def get(self, names):
-        return self.fmu.getReal([self.vr[n] for n in names])
-
-    def parameters(self, values):
-        for name, x in values.items():
-            setter = {"Integer": self.fmu.setInteger, "String": self.fmu.setString}.get(
-                self.types[name], self.fmu.setReal)
-            setter([self.vr[name]], [x])
-
-    def close(self):
-        try:
-            self.fmu.terminate()
-            self.fmu.freeInstance()
-        finally:
-            shutil.rmtree(self._dir, ignore_errors=True)
-
-
 def run_fmus(vehicle_fmu, sensor_fmu, nav_fmu, duration, h=0.01, substeps=4, order="ordered"):
-    """The chain through the three FMUs: a Run."""
+    """The chain through the three FMUs (on ggins' FMI client, ``ggins.fmiclient``): a Run."""
+    from ggins.fmiclient import Slave
     kin, outs = sn.KINEMATIC_NAMES, (*INPUT_NAMES, *sn.GRAVITY_NAMES)
-    fmus = []
+    slaves = []
     try:
-        veh = FMU(vehicle_fmu, "vehicle")
-        fmus.append(veh)
-        sen = FMU(sensor_fmu, "sensor")
-        fmus.append(sen)
-        nav = FMU(nav_fmu, "nav")
-        fmus.append(nav)
-        veh.parameters({"substeps": substeps})
-        sen.parameters({**SENSOR_PARAMETERS, "dt": h})
-        veh.fmu.exitInitializationMode()
-        sen.fmu.exitInitializationMode()
-        u = veh.get(kin)                  # initialise the navigator from the system at t0
-        sen.set(kin, u)
+        for path, name in ((vehicle_fmu, "vehicle"), (sensor_fmu, "sensor"), (nav_fmu, "nav")):
+            slaves.append(Slave(path, name))
+        veh, sen, nav = slaves
+        veh.initialise({"substeps": substeps})
+        sen.initialise({**SENSOR_PARAMETERS, "dt": h})
+        veh_out, sen_in = veh.outputs(kin), sen.inputs(kin)
+        sen_out, nav_in = sen.outputs(INPUT_NAMES), nav.inputs(INPUT_NAMES)
+        nav_out = nav.outputs(OUTPUT_NAMES)
+        u = veh_out.read()                # initialise the navigator from the system at t0
+        sen_in.write(u)
         y = sen.get(outs)
-        nav.parameters(nav_parameters(u, y[18:21]))
-        nav.fmu.exitInitializationMode()
+        nav.initialise(nav_parameters(u, y[18:21]))
         n = int(round(duration / h))
         U, A, Y = np.empty((n + 1, 19)), np.empty((n + 1, 18)), np.empty((n + 1, 19))
         for k in range(n + 1):
-            u = veh.get(kin)
+            U[k] = veh_out.read()
             if order == "jacobi":
-                a = sen.get(INPUT_NAMES)        # of the inputs set at t_{k-1}
-                sen.set(kin, u)
+                A[k] = sen_out.read()           # of the inputs set at t_{k-1}
+                sen_in.write(U[k])
             else:
-                sen.set(kin, u)                 # feedthrough: set, then read, at t_k
-                a = sen.get(INPUT_NAMES)
-            U[k], A[k], Y[k] = u, a, nav.get(OUTPUT_NAMES)
+                sen_in.write(U[k])              # feedthrough: set, then read, at t_k
+                A[k] = sen_out.read()
+            Y[k] = nav_out.read()
             if k < n:
-                nav.set(INPUT_NAMES, a)
-                for f in (veh, sen, nav):
-                    f.fmu.doStep(k * h, h)
+                nav_in.write(A[k])
+                for s in slaves:
+                    s.step(k * h, h)
         return Run(h, U, A, Y)
     finally:
-        for f in fmus:
-            f.close()
+        for s in slaves:
+            s.close()
 
 
 def peak_errors(run, skip=START_UP):
