@@ -1,4 +1,4 @@
-"""FMU lifecycle and bad input, through fmpy's low-level API (issue 5).
+"""FMU lifecycle and bad input, through the project's FMI client (issue 5).
 
 Each behaviour has a test that fails without it: reset, independent instances,
 get/set/serialise FMU state (whole internal state, bit-identical rollback),

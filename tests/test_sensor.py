@@ -169,7 +169,7 @@ def test_defaults_build_a_sensor_and_its_start_inputs_are_measurable():
 
 
 # --------------------------------------------------------------------------- #
-# Through the FMU (fmpy's low-level API).
+# Through the FMU (the project's FMI client, as the lifecycle tests' Host).
 # --------------------------------------------------------------------------- #
 
 from fmpy import read_model_description  # noqa: E402
