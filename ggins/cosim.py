@@ -241,7 +241,9 @@ class _InProcessTruth:
 
     def __init__(self, scenario: Scenario, h: float, chunk: int = 1000):
         from ggins.truth import TruthStream
-        self._stream = TruthStream(scenario.truth(h), 0.0, h, chunk)
+        # A recording has its rows and no more: its last chunk stops there.
+        rows = scenario.n_steps + 1 if scenario.motion_kind == "recorded" else None
+        self._stream = TruthStream(scenario.truth(h), 0.0, h, chunk, rows)
         self._k = 0
         self.out = np.empty(len(INPUT_NAMES) + len(OUTPUT_NAMES))
 
@@ -266,9 +268,10 @@ class _Playback:
 
     outputs = KINEMATIC_NAMES
 
-    def __init__(self, name: str, trajectory, omega_e: float, h: float, chunk: int = 1000):
+    def __init__(self, name: str, trajectory, omega_e: float, h: float, n: int,
+                 chunk: int = 1000):
         self.name, self._trajectory, self._omega_e = name, trajectory, omega_e
-        self._h, self._chunk = h, chunk
+        self._h, self._n, self._chunk = h, n, chunk
         self._k, self._start, self._rows = 0, None, None
         self.out = np.empty(len(KINEMATIC_NAMES))
 
@@ -276,7 +279,8 @@ class _Playback:
         k = self._k
         if self._start is None or not self._start <= k < self._start + self._chunk:
             self._start = k - k % self._chunk
-            t = timegrid.times(np.arange(self._start, self._start + self._chunk), self._h)
+            stop = min(self._start + self._chunk, self._n)
+            t = timegrid.times(np.arange(self._start, stop), self._h)
             kin = self._trajectory.kinematics(t, self._omega_e)
             self._rows = np.column_stack([kin.r_e, kin.v_e, kin.acc_e, kin.q_eb, kin.w_b,
                                           kin.dw_b])
@@ -407,7 +411,8 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
             source = slave(source_fmu, VEHICLE, KINEMATIC_NAMES,
                            parameters=dict(scenario.trajectory.parameters))
         else:
-            source = _Playback(RECORDED, scenario.trajectory, scenario.omega_e, h, truth_chunk)
+            source = _Playback(RECORDED, scenario.trajectory, scenario.omega_e, h,
+                               scenario.n_steps + 1, truth_chunk)
             opened.append(source)
         reals, earth, seed = sensor_parameters_of(scenario.field, scenario.gradiometer, h)
         sensor = slave(fmu_dir / "GGSensor.fmu", SENSOR, (*INPUT_NAMES, *GRAVITY_NAMES),

@@ -113,11 +113,14 @@ def write_kinematics(path, t, kin) -> Path:
 
 
 def record(scenario, path, duration: float | None = None, step: float | None = None) -> Path:
-    """Write the true kinematics of a scenario's trajectory, ``trajectory.kinematics(t,
-    omega_e)`` at t_k = k·h (:func:`ggins.timegrid.times`), k = 0 … duration/h, as a
-    recording. duration [s] and step h [s] default to the scenario's; the duration
-    must be a whole number of steps. Computed and written in chunks (memory flat in
-    duration). Returns the path."""
+    """Write the true kinematics of a scenario's trajectory, k = 0 … duration/h, as a
+    recording: row k holds ``trajectory.kinematics(h·k, omega_e)``, evaluated at the
+    double product h·k where the truth samples it (``ggins.truth.TruthStream``, so the
+    rows are GGTruth's kinematics bit for bit), under the time t_k of
+    :func:`ggins.timegrid.times` (the double nearest the decimal k·h; the two differ
+    by an ulp at most). duration [s] and step h [s] default to the scenario's; the
+    duration must be a whole number of steps. Computed and written in chunks (memory
+    flat in duration). Returns the path."""
     h = float(scenario.step if step is None else step)
     duration = float(scenario.duration if duration is None else duration)
     if not (math.isfinite(h) and h > 0 and math.isfinite(duration) and duration > 0):
@@ -131,8 +134,9 @@ def record(scenario, path, duration: float | None = None, step: float | None = N
     with open(path, "w", encoding="ascii", newline="\n") as f:
         f.write(",".join(COLUMNS) + "\n")
         for k0 in range(0, n + 1, _CHUNK):
-            t = timegrid.times(np.arange(k0, min(k0 + _CHUNK, n + 1)), h)
-            _write_rows(f, _columns(t, scenario.trajectory.kinematics(t, scenario.omega_e)))
+            k = np.arange(k0, min(k0 + _CHUNK, n + 1))
+            kin = scenario.trajectory.kinematics(h * k, scenario.omega_e)
+            _write_rows(f, _columns(timegrid.times(k, h), kin))
     return path
 
 

@@ -185,7 +185,8 @@ class Scenario:
         from ggins.vehicle import VehicleFMU
         if isinstance(self.trajectory, VehicleFMU):
             return "vehicle"
-        if type(self.trajectory).__name__ == "Recorded":
+        from ggins.external import Recorded
+        if isinstance(self.trajectory, Recorded):
             return "recorded"
         return "builtin"
 

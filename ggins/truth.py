@@ -43,8 +43,10 @@ class TruthStream:
     its index: a restored FMU state or a reset simply asks again.
     """
 
-    def __init__(self, truth, t0, h, chunk=1000):
+    def __init__(self, truth, t0, h, chunk=1000, n=None):
+        """n: the number of samples there are (a recorded trajectory's rows), if bounded."""
         self.truth, self.t0, self.h, self.chunk = truth, float(t0), float(h), int(chunk)
+        self.n = n
         self._start = None
         self._readings = self._states = None
 
@@ -57,5 +59,6 @@ class TruthStream:
 
     def _fill(self, k):
         start = k - k % self.chunk
-        self._readings, self._states = self.truth.sample(self.t0 + self.h * np.arange(start, start + self.chunk))
+        stop = start + self.chunk if self.n is None else min(start + self.chunk, self.n)
+        self._readings, self._states = self.truth.sample(self.t0 + self.h * np.arange(start, stop))
         self._start = start

@@ -28,8 +28,14 @@ FLIGHT_S = 120.0
 
 
 def grid(sc, n):
-    """t_k = k·h, k = 0 … n, of a scenario's step."""
+    """t_k = k·h, k = 0 … n, of a scenario's step: a recording's time column."""
     return timegrid.times(np.arange(n + 1), sc.step)
+
+
+def sampled(sc, n):
+    """h·k as a double product, k = 0 … n: where the truth (TruthStream) samples a
+    trajectory, and so where ``record`` evaluates it (an ulp from grid at most)."""
+    return sc.step * np.arange(n + 1)
 
 
 def chain(trajectory, sc, n):
@@ -37,7 +43,7 @@ def chain(trajectory, sc, n):
     navigator outputs (n+1, 19)) at t_k. The readings of ggins.truth.Truth at t_k; the
     navigator started from the trajectory's kinematics at t = 0 (gravity from the
     truth) and stepped from t_k by the reading at t_k."""
-    t = grid(sc, n)
+    t = sampled(sc, n)
     readings, states = Truth(trajectory, sc.field, sc.gradiometer, sc.step).sample(t)
     k0 = trajectory.kinematics(t[:1], sc.omega_e)
     nav = Navigator(sc.gradiometer.L, sc.omega_e, k0.r_e[0], k0.v_e[0], states[0, 6:9],
@@ -67,8 +73,8 @@ def test_a_recording_round_trips_bit_for_bit(tmp_path, name):
     t, kin = read_kinematics(path)
     n = timegrid.whole_steps(30.0, sc.step)
     assert np.array_equal(t, grid(sc, n))
-    exact = sc.trajectory.kinematics(grid(sc, n), sc.omega_e)     # at once, not in chunks
-    for name_, a, b in zip(exact._fields, exact, kin):
+    exact = sc.trajectory.kinematics(sampled(sc, n), sc.omega_e)  # at once, not in chunks
+    for name_, a, b in zip(exact._fields[1:], exact[1:], kin[1:]):
         assert a.dtype == b.dtype and np.array_equal(a, b), name_
         assert np.array_equal(np.signbit(a), np.signbit(b)), name_   # -0.0 stays -0.0
     again = external.write_kinematics(tmp_path / "b.csv", t, kin)
@@ -313,10 +319,7 @@ def test_the_navigator_is_no_more_right_than_acc_and_dw_are_derivatives(tmp_path
 def test_the_master_in_process_navigates_a_recording_as_the_chain(tmp_path, recorded_flight):
     sc, path = recorded_flight
     rec = loads(_scenario_text(str(path)), source=str(tmp_path / "rec.toml"))
-    # truth_chunk: the in-process truth computes whole chunks ahead, and a chunk past the
-    # last row asks the recording for times it does not have (see the xfail below).
-    res = cosim.run(rec, tmp_path / "run", mode="in-process", progress=False,
-                    truth_chunk=rec.n_steps + 1)
+    res = cosim.run(rec, tmp_path / "run", mode="in-process", progress=False)
     _, states, out = chain(rec.trajectory, rec, rec.n_steps)
     table = read_results(res.results_path)
     k = np.arange(0, rec.n_steps + 1, rec.record_every)
@@ -327,17 +330,21 @@ def test_the_master_in_process_navigates_a_recording_as_the_chain(tmp_path, reco
     assert np.array_equal(table.data[:, 20:39], out[k])
 
 
-@pytest.mark.xfail(strict=True, reason="the in-process master samples a trajectory at "
-                   "t = h·k (TruthStream: t0 + h*arange), a recording holds t_k = "
-                   "timegrid.times(k, h), and its truth chunks run past the last row")
-def test_the_master_runs_a_recording_as_the_built_in_trajectory_bit_for_bit(tmp_path,
-                                                                           recorded_flight):
+@pytest.mark.parametrize("mode", ["in-process", "fmu"])
+def test_the_master_runs_a_recording_as_the_built_in_trajectory_bit_for_bit(
+        tmp_path, recorded_flight, mode, request):
+    """The must-show: a recorded trajectory gives the built-in one's errors, and its whole
+    results file, bit for bit. Through the FMUs the built-in runs GGTruth → navigator and
+    the recording runs the master's playback → GGSensor → navigator."""
+    fmu_dir = request.getfixturevalue("built_fmus") if mode == "fmu" else None
     sc, path = recorded_flight
     rec = loads(_scenario_text(str(path)), source=str(tmp_path / "rec.toml"))
-    runs = [cosim.run(s, tmp_path / name, mode="in-process", progress=False)
+    assert rec.motion_kind == "recorded"
+    runs = [cosim.run(s, tmp_path / name, mode=mode, fmu_dir=fmu_dir, progress=False)
             for name, s in (("built-in", sc), ("recorded", rec))]
+    assert all(r.complete for r in runs)
     a, b = (read_results(r.results_path).data for r in runs)
-    assert np.array_equal(a, b)
+    assert a.shape == b.shape and np.array_equal(a, b)
 
 
 @pytest.mark.parametrize("name, duration", [("flight", FLIGHT_S), ("noisy_flight", 2.0)])
