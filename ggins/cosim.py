@@ -658,10 +658,13 @@ def _versions(mode: str, fmu_dir: Path | None) -> dict[str, str | None]:
 
 
 def write_scenario_copy(scenario: Scenario, out: str | Path) -> Path:
-    """Keep the exact scenario text next to the results (reproducibility)."""
+    """Keep the exact scenario text next to the results (reproducibility); a recording's
+    path, which the text may give relative to the scenario's folder, is said first."""
     path = Path(out) / "scenario.toml"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(scenario.text, encoding="utf-8")
+    head = (f"# recording: {Path(scenario.trajectory.file).resolve()}\n"
+            if scenario.motion_kind == "recorded" else "")
+    path.write_text(head + scenario.text, encoding="utf-8")
     return path
 
 

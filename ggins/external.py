@@ -1,7 +1,8 @@
 """Motion that ggins did not write: a vehicle's kinematics recorded in a CSV file.
 
 The recording is GGSensor's inputs sampled at the navigator's step, so a logger, a
-flight test or another simulator can drive the navigator (``docs/recorded.md``):
+flight test or another simulator can drive the navigator (``docs/recorded.md``; the fmpy
+script is the README's):
 
     t,r_x,r_y,r_z,v_x,v_y,v_z,acc_x,acc_y,acc_z,q_w,q_x,q_y,q_z,w_x,w_y,w_z,dw_x,dw_y,dw_z
     0.0,4517590.87884893,796577.4939160006,4487348.408865919,...

@@ -4,7 +4,7 @@ The format round-trips bit for bit; every refusal names the file, the line and t
 column; a scenario with ``kind = "Recorded"`` resolves and checks its file. The point
 of it all: the recording of a built-in trajectory navigates exactly as the built-in
 one, in process, through the GGSensor FMU fed row by row, and through the fmpy
-script of ``docs/recorded.md``.
+script of the README.
 """
 import re
 import runpy
@@ -23,7 +23,7 @@ from ggins.scenario import ScenarioError, load, loads
 from ggins.truth import Truth
 
 ROOT = Path(__file__).resolve().parent.parent
-DOC = ROOT / "docs" / "recorded.md"
+README = ROOT / "README.md"
 FLIGHT_S = 120.0
 
 
@@ -372,10 +372,10 @@ def test_the_sensor_fmu_fed_row_by_row_gives_the_in_process_readings(built_fmus,
 
 
 def _doc_script():
-    """The Python block of docs/recorded.md."""
-    found = re.findall(r"^```python\n(.*?)^```", DOC.read_text(encoding="utf-8"),
-                       flags=re.S | re.M)
-    assert len(found) == 1, "docs/recorded.md: one Python script"
+    """The README's fmpy script of a recorded trajectory."""
+    found = [b for b in re.findall(r"^```python\n(.*?)^```", README.read_text(encoding="utf-8"),
+                                   flags=re.S | re.M) if "external.record(" in b]
+    assert len(found) == 1, "README: one fmpy script of a recorded trajectory"
     return found[0]
 
 
