@@ -386,11 +386,10 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
                          "the FMUs (without --in-process)")
     nav_fmu = navigator_fmu(fmu_dir, navigator) if fmu else None
 
-    def slave(path, name, outputs, inputs=(), parameters=None, enter_only=False):
+    def slave(path, name, outputs, inputs=(), parameters=None):
         part = _FMUPart(Slave(path, name), outputs, inputs)
         opened.append(part)
-        (part.slave.enter_initialisation if enter_only else part.slave.initialise)(
-            parameters or {})
+        part.slave.initialise(parameters or {})
         return part
 
     if kind == "builtin":                                # GGTruth -> navigator
