@@ -423,9 +423,8 @@ def _plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: str | 
     for p in sources:                                    # the system at t0
         p.exchange()
         if not np.all(np.isfinite(p.out)):
-            log = "; ".join(m for _, m in list(getattr(getattr(p, "slave", None), "log", []))[-3:])
             raise CosimError(f"{p.name}: its outputs at t = 0 are not finite"
-                             + (f" -- FMU log: {log}" if log else ""))
+                             + (p.slave.log_tail(3) if isinstance(p, _FMUPart) else ""))
     init = initial_nav_parameters(truth_state(), scenario.initial_errors)
     L, omega_e = scenario.gradiometer.L, scenario.omega_e
     if fmu:

@@ -132,7 +132,7 @@ class Slave:
         except Exception as exc:
             self.close()
             raise FMIError(f"{self.path.name}: cannot instantiate {instance_name!r}: {exc}"
-                           + self._log_tail()) from None
+                           + self.log_tail()) from None
         self._instantiated = True
 
     # ------------------------------------------------------------- set-up
@@ -353,14 +353,15 @@ class Slave:
                 raise self._fail(f"doStep at t = {t:.6g} s", exc) from None
             return exc.status
 
-    def _log_tail(self, n: int = 5) -> str:
+    def log_tail(self, n: int = 5) -> str:
+        """' -- FMU log: ...' with the last n messages, or '' (for error messages)."""
         tail = "; ".join(f"[{STATUS[s] if 0 <= s < len(STATUS) else s}] {m}"
                          for s, m in list(self.log)[-n:])
         return f" -- FMU log: {tail}" if tail else ""
 
     def _fail(self, what: str, exc: Exception) -> FMIError:
         return FMIError(f"{self.name} ({self.path.name}): {what} failed: {exc}"
-                        + self._log_tail(), getattr(exc, "status", None))
+                        + self.log_tail(), getattr(exc, "status", None))
 
     @property
     def fmu(self):

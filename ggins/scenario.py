@@ -479,15 +479,11 @@ def trajectory_kinds() -> dict[str, type]:
     return {**kinds, "VehicleFMU": VehicleFMU}
 
 
-def _recorded_kind() -> type:
-    from ggins.external import Recorded
-    return Recorded
-
-
 def _all_trajectory_kinds() -> dict[str, type]:
     """The kinds a ``[trajectory]`` table may name: the built-in ones and ``Recorded``
     (``ggins.external``: the rows of a recording, ``file`` a CSV path)."""
-    return {**trajectory_kinds(), "Recorded": _recorded_kind()}
+    from ggins.external import Recorded
+    return {**trajectory_kinds(), "Recorded": Recorded}
 
 
 def _recorded(cls: type, table: dict, ctx: _Ctx) -> Any:
@@ -564,8 +560,9 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
 
     # [trajectory]
     tt = _table(doc, "trajectory", ctx, required=True)
-    tcls = _choose(_all_trajectory_kinds(), tt, "kind", "trajectory", ctx)
-    if tcls is _recorded_kind():
+    kinds = _all_trajectory_kinds()
+    tcls = _choose(kinds, tt, "kind", "trajectory", ctx)
+    if tcls is kinds["Recorded"]:
         trajectory = _recorded(tcls, tt, ctx)
         problem = trajectory.run_problem(run.duration, run.step)
         if problem:

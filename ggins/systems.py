@@ -546,7 +546,7 @@ def navigator_start(vehicle_fmu, sensor_fmu, vehicle_parameters=None,
         values = np.concatenate([u, g, (L, omega_e)])
         if not np.isfinite(values).all():
             raise FMIError(f"{Path(sensor_fmu).name}: no finite state at t0 (vehicle "
-                           f"{u.tolist()}, gravity {g.tolist()})" + s._log_tail())
+                           f"{u.tolist()}, gravity {g.tolist()})" + s.log_tail())
     x = dict(zip(KINEMATIC_NAMES, u.tolist()))
     p = {"L": float(L), "omega_e": float(omega_e)}
     for dst, src in (("r0", "r"), ("v0", "v"), ("w0", "w")):
