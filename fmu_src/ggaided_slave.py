@@ -84,7 +84,7 @@ def check_filter(P, e, bias, P0, L):
     import numpy as np
 
     from ggins.nav import error_model as em
-    n = em.N_FILTER
+    n = math.isqrt(len(P0))                     # the filter layout's size
     P, P0 = np.array(P).reshape(n, n), np.array(P0).reshape(n, n)
     if not np.array_equal(P, P.T):
         raise ValueError("the covariance P is not symmetric")

@@ -98,10 +98,10 @@ class AidedRun:
     """One aided run, every ``record_every`` steps from t = 0.
 
     t (m,) [s]; truth, outputs, free (m, 19): true state, aided outputs, free-inertial
-    outputs (None when not run); error (m, 28): the true filter state (navigated minus
+    outputs (None when not run); error (m, n): the true filter state (navigated minus
     true; for the decoded-sample biases, the part not yet taken out of the readings)
-    minus the filter's estimate of it; P (m, 28, 28);
-    bias (28 − 15,): the true decoded-sample biases and baro bias at the end;
+    minus the filter's estimate of it, n the filter layout's size; P (m, n, n);
+    bias (13,): the true decoded-sample biases and baro bias at the end;
     estimate (13,), estimate_sigma (13,): the filter's at the end; gnss (m,) bool:
     GNSS epochs inside the last record interval (False in an outage);
     counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step.
@@ -189,15 +189,16 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution, log=log)
     sensors = AidingSensors(aiding, h)
     m = n // every + 1
-    out = dict(truth=np.empty((m, 19)), outputs=np.empty((m, 19)), error=np.empty((m, em.N_FILTER)),
-               P=np.empty((m, em.N_FILTER, em.N_FILTER)), gnss=np.zeros(m, bool))
+    nf = aided.layout.n
+    out = dict(truth=np.empty((m, 19)), outputs=np.empty((m, 19)), error=np.empty((m, nf)),
+               P=np.empty((m, nf, nf)), gnss=np.zeros(m, bool))
     true_bias = aided._D @ grad.errors.actual("bias").reshape(18)
     baro_bias = lambda k: (sensors.bias("baro", k // sensors._every["baro"])[0]  # noqa: E731
                            if aiding.baro and aiding.baro.bias_sigma else 0.0)
 
     def record(i, k, state):
         out["truth"][i], out["outputs"][i] = state, aided.outputs()
-        x = np.zeros(em.N_FILTER)                  # the true filter state
+        x = aided.layout.zeros()                   # the true filter state
         x[:em.N_NAV] = navigation_error(nav.get_state().report, state)
         x[em.N_NAV:em.N] = true_bias - aided.bias
         x[em.BH] = baro_bias(k)

@@ -8,8 +8,9 @@ It only orchestrates:
 - ``ggins.nav.measurements`` gives each aiding's residual y = h(x) − z, H and R;
 - ``ggins.nav.kalman`` predicts, updates (Joseph form) and gates (χ², GATE_PROBABILITY).
 
-Filter state (``ggins.nav.error_model``): δr, δv, δg, φ, δω, the decoded-sample biases
-(f_O, S, ω̇) and the baro bias, navigated minus true. The covariance is propagated with
+Filter state (``ggins.nav.error_model``, laid out by ``filter_layout``): δr, δv, δg, φ,
+δω, the decoded-sample biases (f_O, S, ω̇) and the baro bias, navigated minus true, then
+the optional blocks the configuration asks for. The covariance is propagated with
 F held over ``FilterSettings.interval`` (0.1 s by default: the baro's rate, and short
 against the fastest change of F, the 7 s attitude wobble of the flight, and against
 the 570 s e-folding of the vertical channel), and to any step where a measurement
@@ -50,9 +51,9 @@ _FEEDBACK = slice(0, em.N)            # states reset into the navigator after ea
 
 class AidedState(NamedTuple):
     """The whole internal state of an AidedNavigator: plain numbers only. nav: the
-    NavigatorState; P (N_FILTER², row-major), e (N_FILTER,): covariance and estimate;
-    bias (12,): decoded-sample bias taken out of the readings; F (27², row-major), B
-    (27·12): the held linearisation (None before the first step); k_lin, k_P: its
+    NavigatorState; P (n², row-major), e (n,): covariance and estimate (n: the layout's
+    size); bias (12,): decoded-sample bias taken out of the readings; F (d², row-major),
+    B (d·12): the held linearisation of the d dynamic states (``FilterLayout.dynamic_index``) (None before the first step); k_lin, k_P: its
     step and that of P; every: steps per filter interval (None before the first
     step); counts: accepted, refused per measurement, in ``measurements`` order."""
     nav: tuple
@@ -67,12 +68,19 @@ class AidedState(NamedTuple):
     counts: tuple
 
 
-def initial_covariance(nav: Navigator, aiding: Aiding) -> np.ndarray:
-    """P0 (N_FILTER, N_FILTER) from the FilterSettings: independent axes for the
-    navigation errors, σ_b² D Dᵀ for the decoded-sample bias of independent reading
-    biases of σ_b, and the baro bias's steady-state σ²."""
+def filter_layout(aiding: Aiding) -> em.FilterLayout:
+    """The filter state's layout for an Aiding section: the 27 error states and the baro
+    bias, then the optional blocks its configuration switches on."""
+    return em.DEFAULT_LAYOUT
+
+
+def initial_covariance(nav: Navigator, aiding: Aiding, layout=None) -> np.ndarray:
+    """P0 (n, n) of the layout (None: ``filter_layout(aiding)``) from the FilterSettings:
+    independent axes for the navigation errors, σ_b² D Dᵀ for the decoded-sample bias of
+    independent reading biases of σ_b, and the baro bias's steady-state σ²."""
     f = aiding.filter
-    P = np.zeros((em.N_FILTER, em.N_FILTER))
+    layout = filter_layout(aiding) if layout is None else layout
+    P = np.zeros((layout.n, layout.n))
     for s, sigma in ((em.DR, f.sigma_r), (em.DV, f.sigma_v), (em.DG, f.sigma_g),
                      (em.PHI, f.sigma_att), (em.DW, f.sigma_w)):
         P[s, s] = np.eye(3) * sigma**2
@@ -106,29 +114,32 @@ class AidedNavigator:
         self._D = em.decoding_matrix(nav)
         self._Dplus = em.bias_to_readings(nav)
         self._log = log or (lambda msg: _LOG.warning(msg))
+        self.layout = layout = filter_layout(aiding)
+        self._dynamic = layout.dynamic_index
         self.measurements = {}
         if aiding.baro:
-            self.measurements["baro"] = BaroAltitude(aiding.baro.sigma)
+            self.measurements["baro"] = BaroAltitude(aiding.baro.sigma, layout)
         if aiding.gnss:
-            self.measurements["gnss_r"] = GnssPosition(aiding.gnss.sigma_r)
-            self.measurements["gnss_v"] = GnssVelocity(aiding.gnss.sigma_v)
+            self.measurements["gnss_r"] = GnssPosition(aiding.gnss.sigma_r, layout)
+            self.measurements["gnss_v"] = GnssVelocity(aiding.gnss.sigma_v, layout)
         if aiding.star_tracker:
-            self.measurements["star_tracker"] = StarTracker(aiding.star_tracker.sigma)
+            self.measurements["star_tracker"] = StarTracker(aiding.star_tracker.sigma, layout)
         self._map_h = None
         if aiding.gradient_map:            # Σ_S (per sample) is set at the first step's h
             from ggins.physics.gradient_map import load
             self.measurements["gradient_map"] = GradientMapMatch(
-                load(aiding.gradient_map.path), np.zeros((6, 6)), aiding.gradient_map.components)
-        self._P0 = initial_covariance(nav, aiding) if P0 is None else np.array(P0, float)
-        if self._P0.shape != (em.N_FILTER, em.N_FILTER):
-            raise ValueError(f"AidedNavigator: P0 must be {em.N_FILTER} × {em.N_FILTER}")
+                load(aiding.gradient_map.path), np.zeros((6, 6)), aiding.gradient_map.components,
+                layout)
+        self._P0 = initial_covariance(nav, aiding, layout) if P0 is None else np.array(P0, float)
+        if self._P0.shape != (layout.n, layout.n):
+            raise ValueError(f"AidedNavigator: P0 must be {layout.n} × {layout.n}")
         self.reset()
 
     def reset(self):
         """Back to the start, exactly (the navigator too)."""
         self.nav.reset()
         self.P = self._P0.copy()
-        self.e = np.zeros(em.N_FILTER)       # estimate of the filter state
+        self.e = self.layout.zeros()         # estimate of the filter state
         self.bias = np.zeros(em.N - em.N_NAV)  # decoded-sample bias taken out so far
         self._offset = None                  # −D⁺ bias (18,) added to the readings
         self._F = self._B = None             # linearisation held since step _k_lin
@@ -152,12 +163,12 @@ class AidedNavigator:
         """Restore a get_state() (ValueError, changing nothing, for one of the wrong
         shape or with non-finite numbers)."""
         st = AidedState(*state)
-        n, nb = em.N_FILTER, em.N - em.N_NAV
+        n, nb, d = self.layout.n, em.N - em.N_NAV, len(self._dynamic)
         shapes = ((st.P, n * n), (st.e, n), (st.bias, nb))
         if any(v is None or len(v) != size for v, size in shapes) or \
                 (st.F is None) != (st.B is None) or len(st.counts) != 2 * len(self.measurements):
             raise ValueError("AidedNavigator.set_state: a filter state of the wrong shape")
-        if st.F is not None and (len(st.F) != em.N * em.N or len(st.B) != em.N * 12):
+        if st.F is not None and (len(st.F) != d * d or len(st.B) != d * 12):
             raise ValueError("AidedNavigator.set_state: a linearisation of the wrong shape")
         if not np.all(np.isfinite([*st.P, *st.e, *st.bias, *(st.F or ()), *(st.B or ())])):
             raise ValueError("AidedNavigator.set_state: a non-finite number")
@@ -165,8 +176,8 @@ class AidedNavigator:
         self.P, self.e = np.array(st.P).reshape(n, n), np.array(st.e)
         self.bias = np.array(st.bias)
         self._offset = tuple((-(self._Dplus @ self.bias)).tolist()) if self.bias.any() else None
-        self._F = None if st.F is None else np.array(st.F).reshape(em.N, em.N)
-        self._B = None if st.B is None else np.array(st.B).reshape(em.N, 12)
+        self._F = None if st.F is None else np.array(st.F).reshape(d, d)
+        self._B = None if st.B is None else np.array(st.B).reshape(d, 12)
         self._k_lin, self._k_P, self._every, self._cache = st.k_lin, st.k_P, st.every, None
         self.counts = {m: list(st.counts[2 * i:2 * i + 2]) for i, m in enumerate(self.measurements)}
 
@@ -271,16 +282,23 @@ class AidedNavigator:
             return
         if self._cache is None or self._cache[0] != n:
             Qu = em.noise_intensity(self.nav, self._reading_psd(h))
-            Phi27, Q27 = em.discretise(self._F, self._B, Qu, n * h)
-            Phi, Qd = np.zeros((em.N_FILTER,) * 2), np.zeros((em.N_FILTER,) * 2)
-            Phi[:em.N, :em.N], Qd[:em.N, :em.N] = Phi27, Q27
-            b = self.aiding.baro
-            a, q = kalman.gauss_markov(b.bias_sigma, b.bias_tau, n * h) if b else (1.0, 0.0)
-            Phi[em.BH, em.BH], Qd[em.BH, em.BH] = a, q
+            Phi_d, Q_d = em.discretise(self._F, self._B, Qu, n * h)
+            Phi, Qd = np.zeros((self.layout.n,) * 2), np.zeros((self.layout.n,) * 2)
+            dyn = np.ix_(self._dynamic, self._dynamic)
+            Phi[dyn], Qd[dyn] = Phi_d, Q_d
+            for block, a, q in self._own_transitions(n * h):
+                Phi[block, block], Qd[block, block] = a, q
             self._cache = (n, Phi, Qd)
         _, Phi, Qd = self._cache
         self.e, self.P = kalman.predict(self.e, self.P, Phi, Qd)
         self._k_P = k
+
+    def _own_transitions(self, dt):
+        """[(slice, Φ, Q_d)] over dt [s] of the blocks that evolve on their own (not
+        through F): the baro bias, a Gauss–Markov process."""
+        b = self.aiding.baro
+        a, q = kalman.gauss_markov(b.bias_sigma, b.bias_tau, dt) if b else (1.0, 0.0)
+        return [(em.BH, a, q)]
 
     def _update(self, found, k, h):
         x = self.nav.get_state().report
@@ -336,5 +354,6 @@ class AidedNavigator:
         """(estimate (13,), 1-σ (13,)): the decoded-sample biases f_O [m/s²], S [s⁻²],
         ω̇ [rad/s²] (``bias`` plus what is not yet fed back), then the baro bias [m]."""
         est = np.r_[self.bias + self.e[em.N_NAV:em.N], self.e[em.BH]]
-        sig = np.sqrt(np.maximum(np.diag(self.P)[em.N_NAV:], 0.0))
+        sig = np.sqrt(np.maximum(np.r_[np.diag(self.P)[em.N_NAV:em.N], self.P[em.BH, em.BH][0]],
+                                 0.0))
         return est, sig

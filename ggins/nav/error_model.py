@@ -31,14 +31,86 @@ from ggins.nav.navigator import DECODED_SIZE, STATE_SIZE, Navigator
 DR, DV, DG, PHI, DW = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
 BF, BS, BA = slice(15, 18), slice(18, 24), slice(24, 27)
 N_NAV, N = 15, 27
-#: The aided filter's state (ggins.nav.aided) is this error state followed by the states
-#: of aiding sensors: BH, the barometer's bias [m] (baro reads h_true + b + noise).
+#: The aided filter's state (ggins.nav.aided, :class:`FilterLayout`) is this error state
+#: followed by BH, the barometer's bias [m] (baro reads h_true + b + noise), then the
+#: optional blocks its configuration asks for.
 BH = slice(27, 28)
+#: The size of the default layout (the 27 states and BH, no optional block).
 N_FILTER = 28
 # The navigator's 16 coordinates: w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3).
 _W, _Q, _R, _V, _G = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16)
 # The decoded sample: f_O (3), S (6), ω̇ (3).
 _F, _S, _A = slice(0, 3), slice(3, 9), slice(9, 12)
+
+class FilterLayout:
+    """Where each block of the aided filter's state lies: the 27-value error state
+    (the slices DR … BA above), BH, then optional named blocks in the order given.
+
+    ``blocks``: ((name, size), …) appended after BH. ``dynamic``: the names among them
+    whose error enters the navigation error through F (they are discretised together
+    with the 27 states, ``system``); the others evolve on their own (their Φ and Q_d
+    are the owner's). The default layout, ``FilterLayout()``, is the 28 states of
+    ``N_FILTER``. A new block is added with ``with_block``; every user of the state
+    takes its sizes and slices from here (``n``, ``layout["BH"]``, ``layout.dynamic_index``).
+    """
+
+    __slots__ = ("blocks", "dynamic", "n", "_slices")
+
+    def __init__(self, blocks=(), dynamic=()):
+        slices = {"NAV": slice(0, N_NAV), "BIAS": slice(N_NAV, N), "ERROR": slice(0, N),
+                  "BH": BH}
+        n = BH.stop
+        for name, size in blocks:
+            if name in slices or not isinstance(size, int) or size <= 0:
+                raise ValueError(f"FilterLayout: block {name!r} of size {size!r}: a new "
+                                 "name and a positive integer size are needed")
+            slices[name], n = slice(n, n + size), n + size
+        unknown = [d for d in dynamic if d not in dict(blocks)]
+        if unknown:
+            raise ValueError(f"FilterLayout: dynamic blocks {unknown} are not among the blocks")
+        self.blocks, self.dynamic = tuple((str(a), int(b)) for a, b in blocks), tuple(dynamic)
+        self.n, self._slices = n, slices
+
+    def __getitem__(self, name) -> slice:
+        try:
+            return self._slices[name]
+        except KeyError:
+            raise KeyError(f"FilterLayout: no block {name!r} (blocks: "
+                           f"{', '.join(self._slices)})") from None
+
+    def __contains__(self, name):
+        return name in self._slices
+
+    def __eq__(self, other):
+        return isinstance(other, FilterLayout) and (self.blocks, self.dynamic) == \
+            (other.blocks, other.dynamic)
+
+    def __hash__(self):
+        return hash((self.blocks, self.dynamic))
+
+    def __repr__(self):
+        return f"FilterLayout(blocks={self.blocks!r}, dynamic={self.dynamic!r})"
+
+    def with_block(self, name, size, dynamic=False) -> "FilterLayout":
+        """This layout with a block ``name`` of ``size`` states appended."""
+        return FilterLayout(self.blocks + ((name, size),),
+                            self.dynamic + ((name,) if dynamic else ()))
+
+    @property
+    def dynamic_index(self) -> np.ndarray:
+        """Indices of the states discretised together through F: the 27, then the
+        dynamic blocks (in that order: the order of ``system``'s F)."""
+        return np.r_[np.arange(N), *(np.arange(self[d].start, self[d].stop)
+                                      for d in self.dynamic)].astype(int)
+
+    def zeros(self, rows=None) -> np.ndarray:
+        """A zero H (rows, n), or a zero state (n,) when rows is None."""
+        return np.zeros(self.n if rows is None else (rows, self.n))
+
+
+#: The default layout: the 27 states and BH.
+DEFAULT_LAYOUT = FilterLayout()
+
 
 def _quat_right(q):
     """Matrix of · ⊗ q (4, 4)."""

@@ -6,7 +6,8 @@ Every measurement z is compared with the same quantity of the navigated state x
     y = h(x) − z = H e + ν,   ν ~ N(0, R)
 
 with e the aided filter's state (``ggins.nav.error_model``: navigated minus true, then
-the aiding-sensor states), to first order in e. ``check`` returns a message for a
+the aiding-sensor states), to first order in e; H has the columns of the measurement's
+``layout`` (``error_model.FilterLayout``, the default one unless given). ``check`` returns a message for a
 measurement that cannot be used at all (not finite, a non-unit quaternion); such
 a measurement never reaches the filter. The χ² gate on the innovation is the
 filter's (``ggins.nav.kalman.update``).
@@ -38,13 +39,17 @@ def _finite(z) -> str | None:
 
 
 class Measurement:
-    """Base: ``size`` components with independent white noise of σ ``sigma`` each."""
+    """Base: ``size`` components with independent white noise of σ ``sigma`` each.
+    ``layout``: the filter state H is built for (None: ``error_model.DEFAULT_LAYOUT``)."""
 
     name = "measurement"
     size = 1
     unit = ""
+    layout = em.DEFAULT_LAYOUT
 
-    def __init__(self, sigma: float):
+    def __init__(self, sigma: float, layout=None):
+        if layout is not None:
+            self.layout = layout
         if not (math.isfinite(sigma) and sigma > 0):
             raise ValueError(f"{self.name}: σ must be a positive number [{self.unit}], "
                              f"got {sigma!r}")
@@ -58,7 +63,7 @@ class Measurement:
         return _finite(z)
 
     def residual(self, x, z):
-        """(y (m,), H (m, N_FILTER)) of the checked measurement z at the navigated state x."""
+        """(y (m,), H (m, layout.n)) of the checked measurement z at the navigated state x."""
         raise NotImplementedError
 
     def covariance(self, x):
@@ -74,7 +79,7 @@ class BaroAltitude(Measurement):
 
     def residual(self, x, z):
         lat, lon, h = ecef_to_geodetic_scalar(*x[_R])
-        H = np.zeros((1, em.N_FILTER))
+        H = self.layout.zeros(1)
         H[0, em.DR] = (math.cos(lat) * math.cos(lon), math.cos(lat) * math.sin(lon),
                        math.sin(lat))
         H[0, em.BH] = -1.0
@@ -88,7 +93,7 @@ class _Direct(Measurement):
     coords = states = None
 
     def residual(self, x, z):
-        H = np.zeros((3, em.N_FILTER))
+        H = self.layout.zeros(3)
         H[:, self.states] = np.eye(3)
         return np.asarray(x[self.coords], float) - np.asarray(z, float), H
 
@@ -113,8 +118,8 @@ class StarTracker(Measurement):
 
     name, size, unit = "star_tracker", 4, "rad"
 
-    def __init__(self, sigma: float):
-        super().__init__(sigma)
+    def __init__(self, sigma: float, layout=None):
+        super().__init__(sigma, layout)
         self.R = np.eye(3) * self.sigma**2
 
     def check(self, z):
@@ -131,7 +136,7 @@ class StarTracker(Measurement):
         d = quat_multiply(q / np.linalg.norm(q), np.asarray(z, float) * [1, -1, -1, -1])
         # 2·vec for a small rotation, the sign of q (q and −q are one attitude) fixed by d_w
         y = 2.0 * d[1:] * (1.0 if d[0] >= 0 else -1.0)
-        H = np.zeros((3, em.N_FILTER))
+        H = self.layout.zeros(3)
         H[:, em.PHI] = np.eye(3)
         return y, H
 
@@ -179,7 +184,9 @@ class GradientMapMatch(Measurement):
 
     name, size, unit = "gradient_map", 6, "s⁻²"
 
-    def __init__(self, gradient_map, S_covariance, components=MAP_COMPONENTS):
+    def __init__(self, gradient_map, S_covariance, components=MAP_COMPONENTS, layout=None):
+        if layout is not None:
+            self.layout = layout
         unknown = [c for c in components if c not in COMPONENTS]
         S_covariance = np.asarray(S_covariance, float)
         if unknown or not components:
@@ -236,7 +243,7 @@ class GradientMapMatch(Measurement):
         theta = (np.outer([0.0, 0.0, 1.0], east) / ((N + h) * math.cos(lat))
                  - np.outer(east, north) / (M + h))             # θ = theta @ δr_e
         W = skew(np.asarray(x[0:3], float))
-        H = np.zeros((6, em.N_FILTER))
+        H = self.layout.zeros(6)
         for j, e in enumerate(np.eye(3)):
             H[:, em.DR.start + j] = grad @ (C_ne @ e) + comm(C_ne @ theta @ e)
             H[:, em.PHI.start + j] = -comm(C_ne @ e)
