@@ -12,6 +12,9 @@ right; averaged over N independent runs, N·NEES̄ is χ²(N n), so NEES̄ lies 
 [χ²_{0.025}(N n), χ²_{0.975}(N n)] / N at 95 % of the times. Each run of the
 Monte-Carlo draws its start error and its instrument biases from the filter's own
 prior and has its own reading and aiding noise (seed), so the prior is the truth.
+With ``[aiding.filter] calibration`` the scale factors and misalignments are drawn from
+the filter's calibration prior too, and the true calibration state vec(W) = vec(D E)
+comes from the truth's instrument (``error_model.calibration_state``).
 
     ggins consistency SCENARIO --runs N [--duration S] [--plot DIR] [--json FILE|-]
 """
@@ -24,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ggins.nav import error_model as em
-from ggins.nav.aided import AidedNavigator, initial_covariance
+from ggins.nav.aided import AidedNavigator, calibration_sigmas, initial_covariance
 from ggins.physics.earth import C_en
 from ggins.nav.aiding import AidingSensors
 from ggins.nav.navigator import Navigator
@@ -104,7 +107,9 @@ class AidedRun:
     bias (13,): the true decoded-sample biases and baro bias at the end;
     estimate (13,), estimate_sigma (13,): the filter's at the end; gnss (m,) bool:
     GNSS epochs inside the last record interval (False in an outage);
-    counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step.
+    counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step;
+    calibration, calibration_estimate, calibration_sigma (36,): with the CAL block, the
+    true vec(W), the filter's estimate and 1-σ at the end (else None).
     """
     t: np.ndarray
     truth: np.ndarray
@@ -119,6 +124,9 @@ class AidedRun:
     counts: dict
     us_per_step: float
     free_us_per_step: float | None = None
+    calibration: np.ndarray | None = None
+    calibration_estimate: np.ndarray | None = None
+    calibration_sigma: np.ndarray | None = None
 
     def nees(self, block):
         """NEES (m,) of a block of the filter state (a BLOCKS name or a slice)."""
@@ -172,11 +180,18 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         e0 = scenario_error(scenario, s0)
     else:
         rng = np.random.default_rng([int(seed), 0x61696465])
-        P0 = initial_covariance(probe, aiding)
+        P0 = initial_covariance(probe, aiding, spec=grad.errors.spec)
         e0 = rng.multivariate_normal(np.zeros(em.N_NAV), P0[:em.N_NAV, :em.N_NAV])
         extra = rng.normal(0.0, aiding.filter.bias_sigma, 18)   # [m/s²], from the prior
+        drawn = {}
+        if aiding.filter.calibration:            # k, m from the filter's prior, not the spec
+            sk, sm = calibration_sigmas(aiding, grad.errors.spec)
+            drawn = dict(scale_factor=rng.normal(0.0, sk, (6, 3)),
+                         misalignment=rng.normal(0.0, sm, (6, 3, 2)),
+                         spec=dataclasses.replace(grad.errors.spec, scale_factor=0.0,
+                                                  misalignment=0.0))
         errors = dataclasses.replace(grad.errors, bias=tuple(extra),
-                                     seed=grad.errors.seed + 7919 * int(seed))
+                                     seed=grad.errors.seed + 7919 * int(seed), **drawn)
         grad = dataclasses.replace(grad, errors=errors)
         scenario = dataclasses.replace(scenario, gradiometer=grad,
                                        aiding=dataclasses.replace(aiding, seed=aiding.seed
@@ -186,7 +201,11 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     stream = TruthStream(truth, 0.0, h)
     start = _start(s0, e0)
     nav = Navigator(grad.L, scenario.omega_e, *start)
-    aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution, log=log)
+    aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution, log=log,
+                           spec=grad.errors.spec)
+    cal = aided.layout["CAL"] if "CAL" in aided.layout else None
+    true_cal = None if cal is None else em.calibration_state(
+        nav, grad.errors.actual("scale_factor"), grad.errors.actual("misalignment"))
     sensors = AidingSensors(aiding, h)
     m = n // every + 1
     nf = aided.layout.n
@@ -202,6 +221,8 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         x[:em.N_NAV] = navigation_error(nav.get_state().report, state)
         x[em.N_NAV:em.N] = true_bias - aided.bias
         x[em.BH] = baro_bias(k)
+        if cal is not None:
+            x[cal] = true_cal - aided.calibration
         out["error"][i] = x - aided.e              # what the filter has not found
         out["P"][i] = aided.P
 
@@ -221,6 +242,7 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
             progress(_PROGRESS_EVERY * h / (2 if free else 1))
     cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     est, sig = aided.instrument_errors()
+    cal_est, cal_sig = aided.calibration_errors() if cal is not None else (None, None)
     free_out, free_cost = None, None
     if free:
         fnav = Navigator(grad.L, scenario.omega_e, *start)
@@ -236,7 +258,8 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         free_cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
-                    out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost)
+                    out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost,
+                    true_cal, cal_est, cal_sig)
 
 
 # ------------------------------------------------------------------ Monte-Carlo

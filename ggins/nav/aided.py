@@ -21,6 +21,9 @@ interval ends it lags the reported state by less than one interval. After the up
   history consistent;
 - decoded-sample biases by taking D⁺ b̂ out of every later reading (D: the decoding),
   so the navigator itself is untouched;
+- with ``[aiding.filter] calibration``, the scale-factor and misalignment combinations
+  Ŵ (``error_model`` CAL: δu = W f_O) likewise, by taking D⁺ Ŵ f̂_O out of every later
+  reading, f̂_O the decoded specific force of that reading;
 - the baro bias stays in the filter (a Gauss–Markov state is not reset).
 
 Measurements before the navigator's multistep has started (its first ORDER − 1
@@ -55,7 +58,8 @@ class AidedState(NamedTuple):
     size); bias (12,): decoded-sample bias taken out of the readings; F (d², row-major),
     B (d·12): the held linearisation of the d dynamic states (``FilterLayout.dynamic_index``) (None before the first step); k_lin, k_P: its
     step and that of P; every: steps per filter interval (None before the first
-    step); counts: accepted, refused per measurement, in ``measurements`` order."""
+    step); counts: accepted, refused per measurement, in ``measurements`` order;
+    calibration (36,): vec(Ŵ) taken out of the readings, () without the CAL block."""
     nav: tuple
     P: tuple
     e: tuple
@@ -66,18 +70,38 @@ class AidedState(NamedTuple):
     k_P: int
     every: int | None
     counts: tuple
+    calibration: tuple = ()
 
 
 def filter_layout(aiding: Aiding) -> em.FilterLayout:
     """The filter state's layout for an Aiding section: the 27 error states and the baro
-    bias, then the optional blocks its configuration switches on."""
-    return em.DEFAULT_LAYOUT
+    bias, then the optional blocks its configuration switches on (CAL, dynamic)."""
+    layout = em.DEFAULT_LAYOUT
+    if aiding.filter.calibration:
+        layout = layout.with_block("CAL", em.N_CAL, dynamic=True)
+    return layout
 
 
-def initial_covariance(nav: Navigator, aiding: Aiding, layout=None) -> np.ndarray:
+def calibration_sigmas(aiding: Aiding, spec=None) -> tuple[float, float]:
+    """(σ_k [-], σ_m [rad]): the calibration prior, [aiding.filter]'s
+    scale_factor_sigma and misalignment_sigma, else the instrument spec's (an
+    ``InstrumentSpec``, or None: 0). ValueError when calibration is on and both are 0."""
+    f = aiding.filter
+    pick = lambda own, key: own if own is not None else float(getattr(spec, key, 0.0))  # noqa: E731
+    sk, sm = pick(f.scale_factor_sigma, "scale_factor"), pick(f.misalignment_sigma, "misalignment")
+    if f.calibration and not (sk > 0 or sm > 0):
+        raise ValueError("aiding.filter: calibration = true needs a prior: "
+                         "scale_factor_sigma or misalignment_sigma, or the instrument's "
+                         "[gradiometer.spec] scale_factor or misalignment")
+    return sk, sm
+
+
+def initial_covariance(nav: Navigator, aiding: Aiding, layout=None, spec=None) -> np.ndarray:
     """P0 (n, n) of the layout (None: ``filter_layout(aiding)``) from the FilterSettings:
     independent axes for the navigation errors, σ_b² D Dᵀ for the decoded-sample bias of
-    independent reading biases of σ_b, and the baro bias's steady-state σ²."""
+    independent reading biases of σ_b, the baro bias's steady-state σ², and for CAL the
+    covariance of vec(D E) (``error_model.calibration_covariance``) of the priors of
+    ``calibration_sigmas`` (``spec``: the instrument's InstrumentSpec)."""
     f = aiding.filter
     layout = filter_layout(aiding) if layout is None else layout
     P = np.zeros((layout.n, layout.n))
@@ -88,6 +112,9 @@ def initial_covariance(nav: Navigator, aiding: Aiding, layout=None) -> np.ndarra
     P[em.N_NAV:em.N, em.N_NAV:em.N] = f.bias_sigma**2 * (D @ D.T)
     if aiding.baro is not None:
         P[em.BH, em.BH] = aiding.baro.bias_sigma**2
+    if "CAL" in layout:
+        cal = layout["CAL"]
+        P[cal, cal] = em.calibration_covariance(nav, *calibration_sigmas(aiding, spec))
     return P
 
 
@@ -99,11 +126,12 @@ class AidedNavigator:
     [m/s²/√Hz], resolution [m/s²]: the readings' white noise and quantisation, used
     when the FilterSettings leave them None. P0: initial covariance (default
     ``initial_covariance``). log: called with a message for every refused measurement
-    (default: a warning on the ``ggins.nav.aided`` logger).
+    (default: a warning on the ``ggins.nav.aided`` logger). spec: the instrument's
+    InstrumentSpec, for the calibration prior the FilterSettings leave None.
     """
 
     def __init__(self, nav: Navigator, aiding: Aiding, noise_psd=0.0, resolution=0.0,
-                 P0=None, log=None):
+                 P0=None, log=None, spec=None):
         if nav.t != 0.0:
             raise ValueError("AidedNavigator: the navigator must be at its start")
         self.nav, self.aiding = nav, aiding
@@ -116,6 +144,7 @@ class AidedNavigator:
         self._log = log or (lambda msg: _LOG.warning(msg))
         self.layout = layout = filter_layout(aiding)
         self._dynamic = layout.dynamic_index
+        self._calibrated = "CAL" in layout
         self.measurements = {}
         if aiding.baro:
             self.measurements["baro"] = BaroAltitude(aiding.baro.sigma, layout)
@@ -130,7 +159,8 @@ class AidedNavigator:
             self.measurements["gradient_map"] = GradientMapMatch(
                 load(aiding.gradient_map.path), np.zeros((6, 6)), aiding.gradient_map.components,
                 layout)
-        self._P0 = initial_covariance(nav, aiding, layout) if P0 is None else np.array(P0, float)
+        self._P0 = initial_covariance(nav, aiding, layout, spec) if P0 is None \
+            else np.array(P0, float)
         if self._P0.shape != (layout.n, layout.n):
             raise ValueError(f"AidedNavigator: P0 must be {layout.n} × {layout.n}")
         self.reset()
@@ -142,6 +172,8 @@ class AidedNavigator:
         self.e = self.layout.zeros()         # estimate of the filter state
         self.bias = np.zeros(em.N - em.N_NAV)  # decoded-sample bias taken out so far
         self._offset = None                  # −D⁺ bias (18,) added to the readings
+        self.calibration = np.zeros(em.N_CAL if self._calibrated else 0)  # vec(Ŵ) taken out
+        self._unscale = None                 # −D⁺ Ŵ D_f (18, 18): a ↦ the reading's correction
         self._F = self._B = None             # linearisation held since step _k_lin
         self._k_lin = self._k_P = 0          # steps of the linearisation and of P
         self._every = None                   # steps per filter interval
@@ -157,25 +189,29 @@ class AidedNavigator:
         flat = lambda a: None if a is None else tuple(a.ravel().tolist())  # noqa: E731
         return AidedState(self.nav.get_state(), flat(self.P), flat(self.e), flat(self.bias),
                           flat(self._F), flat(self._B), self._k_lin, self._k_P, self._every,
-                          tuple(c for n in self.measurements for c in self.counts[n]))
+                          tuple(c for n in self.measurements for c in self.counts[n]),
+                          flat(self.calibration))
 
     def set_state(self, state: "AidedState"):
         """Restore a get_state() (ValueError, changing nothing, for one of the wrong
         shape or with non-finite numbers)."""
         st = AidedState(*state)
         n, nb, d = self.layout.n, em.N - em.N_NAV, len(self._dynamic)
-        shapes = ((st.P, n * n), (st.e, n), (st.bias, nb))
+        shapes = ((st.P, n * n), (st.e, n), (st.bias, nb),
+                  (st.calibration, len(self.calibration)))
         if any(v is None or len(v) != size for v, size in shapes) or \
                 (st.F is None) != (st.B is None) or len(st.counts) != 2 * len(self.measurements):
             raise ValueError("AidedNavigator.set_state: a filter state of the wrong shape")
         if st.F is not None and (len(st.F) != d * d or len(st.B) != d * 12):
             raise ValueError("AidedNavigator.set_state: a linearisation of the wrong shape")
-        if not np.all(np.isfinite([*st.P, *st.e, *st.bias, *(st.F or ()), *(st.B or ())])):
+        if not np.all(np.isfinite([*st.P, *st.e, *st.bias, *st.calibration, *(st.F or ()),
+                                   *(st.B or ())])):
             raise ValueError("AidedNavigator.set_state: a non-finite number")
         self.nav.set_state(NavigatorState(*st.nav).check())
         self.P, self.e = np.array(st.P).reshape(n, n), np.array(st.e)
         self.bias = np.array(st.bias)
         self._offset = tuple((-(self._Dplus @ self.bias)).tolist()) if self.bias.any() else None
+        self._set_calibration(np.array(st.calibration, float))
         self._F = None if st.F is None else np.array(st.F).reshape(d, d)
         self._B = None if st.B is None else np.array(st.B).reshape(d, 12)
         self._k_lin, self._k_P, self._every, self._cache = st.k_lin, st.k_P, st.every, None
@@ -192,9 +228,10 @@ class AidedNavigator:
         nav = self.nav
         # Every piece of state is replaced, never changed in place (counts excepted),
         # so holding the references is a snapshot to go back to if the step fails.
-        kept = (nav.get_state(), self.P, self.e, self.bias, self._offset, self._F, self._B,
-                self._k_lin, self._k_P, self._every, self._cache,
-                {n: list(c) for n, c in self.counts.items()}, len(self.innovations))
+        kept = (nav.get_state(), self.P, self.e, self.bias, self._offset, self.calibration,
+                self._unscale, self._F, self._B, self._k_lin, self._k_P, self._every,
+                self._cache, {n: list(c) for n, c in self.counts.items()},
+                len(self.innovations))
         try:
             k = kept[0].k
             if self._every is None:
@@ -205,8 +242,7 @@ class AidedNavigator:
                 self._propagate(k, h)
             if found:
                 self._update(found, k, h)
-            a = readings if self._offset is None else \
-                [r + o for r, o in zip(readings, self._offset)]
+            a = self._corrected(readings)
             if "gradient_map" in self.measurements:
                 a = self._match_map(readings, a, k, h)
             if self._F is None or due:
@@ -216,8 +252,9 @@ class AidedNavigator:
                 self._propagate(k + 1, h)      # P at the reported time at each interval's end
         except BaseException:
             nav.set_state(kept[0])
-            (self.P, self.e, self.bias, self._offset, self._F, self._B, self._k_lin,
-             self._k_P, self._every, self._cache, self.counts) = kept[1:-1]
+            (self.P, self.e, self.bias, self._offset, self.calibration, self._unscale,
+             self._F, self._B, self._k_lin, self._k_P, self._every, self._cache,
+             self.counts) = kept[1:-1]
             del self.innovations[kept[-1]:]
             raise
 
@@ -257,7 +294,21 @@ class AidedNavigator:
             return a
         self._propagate(k, h)
         self._update([("gradient_map", (self._D @ np.asarray(a, float))[3:9])], k, h)
-        return readings if self._offset is None else [r + o for r, o in zip(readings, self._offset)]
+        return self._corrected(readings)
+
+    def _corrected(self, readings):
+        """The readings with the fed-back biases (and calibration) taken out."""
+        if self._unscale is not None:
+            a = np.asarray(readings, float)
+            return (a + np.asarray(self._offset or 0.0) + self._unscale @ a).tolist()
+        return readings if self._offset is None else \
+            [r + o for r, o in zip(readings, self._offset)]
+
+    def _set_calibration(self, w):
+        """Take vec(Ŵ) = w (36,) out of every later reading: a ↦ a − D⁺ Ŵ (D a)[0:3] (the
+        decoded f_O of the raw reading: the bias's and Ŵ's own share are second order)."""
+        self.calibration = w
+        self._unscale = -(self._Dplus @ w.reshape(12, 3) @ self._D[0:3]) if w.any() else None
 
     def _refuse(self, name, k, h, why):
         self.counts[name][1] += 1
@@ -267,7 +318,7 @@ class AidedNavigator:
     def _linearise(self, readings, k):
         x = self.nav.get_state().report
         u = self._D @ np.asarray(readings, float)
-        self._F, self._B = em.system(self.nav, x, u)
+        self._F, self._B = em.system(self.nav, x, u, calibration=self._calibrated)
         self._k_lin, self._cache = k, None
 
     def _reading_psd(self, h):
@@ -317,9 +368,14 @@ class AidedNavigator:
         self._feed_back()
 
     def _feed_back(self):
-        """Reset the estimated navigation errors and decoded-sample biases into the
-        navigator (closed loop); their estimate returns to zero."""
+        """Reset the estimated navigation errors, decoded-sample biases and calibration
+        into the navigator (closed loop); their estimate returns to zero."""
         e = self.e[_FEEDBACK]
+        if self._calibrated and self.e[self.layout["CAL"]].any():
+            cal = self.layout["CAL"]
+            self._set_calibration(self.calibration + self.e[cal])
+            self.e = self.e.copy()
+            self.e[cal] = 0.0
         if not e.any():
             return
         T, _ = em.coordinates(self.nav.get_state().report[_Q])
@@ -349,6 +405,16 @@ class AidedNavigator:
         diag = np.sqrt(np.maximum(np.diag(P), 0.0))
         return {"r_ned": ned(em.DR), "v_ned": ned(em.DV), "att_ned": ned(em.PHI),
                 "g_e": diag[em.DG], "w_b": diag[em.DW]}
+
+    def calibration_errors(self):
+        """(estimate (36,), 1-σ (36,)) of vec(W), W (12, 3) the decoded-sample error per
+        unit specific force (``error_model`` CAL): what is taken out of the readings
+        plus what is not yet fed back. Empty without calibration."""
+        if not self._calibrated:
+            return np.zeros(0), np.zeros(0)
+        cal = self.layout["CAL"]
+        return (self.calibration + self.e[cal],
+                np.sqrt(np.maximum(np.diag(self.P)[cal], 0.0)))
 
     def instrument_errors(self):
         """(estimate (13,), 1-σ (13,)): the decoded-sample biases f_O [m/s²], S [s⁻²],

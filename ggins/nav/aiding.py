@@ -124,6 +124,10 @@ class FilterSettings:
     [rad], sigma_w [rad/s]. The instrument-error model: bias_sigma [m/s²], prior σ of
     each reading's constant bias; noise_psd [m/s²/√Hz] and resolution [m/s²] of the
     readings (None: the scenario's instrument, [gradiometer.errors]).
+    calibration: also estimate the scale factors' and misalignments' effect on the
+    decoded sample (the CAL block of ``ggins.nav.error_model``, 36 random constants),
+    from priors of 1σ scale_factor_sigma [-] and misalignment_sigma [rad] per
+    accelerometer (None: the instrument's [gradiometer.spec]).
     """
     interval: float = 0.1
     sigma_r: float = 3.0
@@ -134,14 +138,21 @@ class FilterSettings:
     bias_sigma: float = 0.0
     noise_psd: float | None = None
     resolution: float | None = None
+    calibration: bool = False
+    scale_factor_sigma: float | None = None
+    misalignment_sigma: float | None = None
 
     def __post_init__(self):
+        if not isinstance(self.calibration, bool):
+            raise ValueError(f"aiding.filter: calibration must be true or false, got "
+                             f"{self.calibration!r}")
         if not (math.isfinite(self.interval) and self.interval > 0):
             raise ValueError(f"aiding.filter: interval must be positive, got {self.interval!r}")
         for key in ("sigma_r", "sigma_v", "sigma_g", "sigma_att", "sigma_w"):
             if not getattr(self, key) > 0:
                 raise ValueError(f"aiding.filter: {key} must be positive")
-        for key in ("bias_sigma", "noise_psd", "resolution"):
+        for key in ("bias_sigma", "noise_psd", "resolution", "scale_factor_sigma",
+                    "misalignment_sigma"):
             v = getattr(self, key)
             if v is not None and not v >= 0:
                 raise ValueError(f"aiding.filter: {key} must be >= 0")

@@ -19,6 +19,19 @@ u = (f_O, S, ω̇) (the order of ``Navigator._decode``) and its intensity Q_u = 
 a root PSD q on each of the 18 readings (D: the decoding, which is linear). The biases
 are constants: their rows of F are zero.
 
+Optional calibration block CAL (36 values, ``calibration=True``): the scale factor k and
+the misalignment (m₀, m₁) of accelerometer (i, j) add k·f_j + m₀·f_(j+1) + m₁·f_(j+2)
+to its reading (``ggins.physics.instrument``; f the specific force at its point, here
+the common f_O: the lever-arm part, k·(Ω² + Ω̇ − T)ρ, is second order). Through the
+linear decoding u = D a (eqs. 7-9) the decoded sample's error is then
+
+    δu = b + W f_O,   W (12, 3) = D E,   E (18, 3): row (i, j) = k e_j + m₀ e_(j+1) + m₁ e_(j+2)
+
+so W's rows 0-2 map the common specific force into f_O (the common scale factors and
+misalignments), rows 3-8 into S and 9-11 into ω̇ (the differential ones of each pair,
+over L). CAL is vec(W) row-major, W[r, c] at 3 r + c: a random constant, entering
+like the bias through F[nav, CAL] = B_nav (I₁₂ ⊗ f_Oᵀ) (``calibration_input``).
+
 The attitude error obeys φ̇ = C_eb δω_b − ω_e × φ; the mapping's own time derivative
 (φ is defined through the moving q) contributes the ½ [(C_eb ω_rel)×] term added below.
 """
@@ -37,6 +50,8 @@ N_NAV, N = 15, 27
 BH = slice(27, 28)
 #: The size of the default layout (the 27 states and BH, no optional block).
 N_FILTER = 28
+#: The size of the calibration block: vec(W), W (12, 3) (module docstring).
+N_CAL = 36
 # The navigator's 16 coordinates: w_b (3), q_eb (4), r_e (3), v_e (3), g_e (3).
 _W, _Q, _R, _V, _G = slice(0, 3), slice(3, 7), slice(7, 10), slice(10, 13), slice(13, 16)
 # The decoded sample: f_O (3), S (6), ω̇ (3).
@@ -163,23 +178,62 @@ def jacobians_along(nav: Navigator, X, U):
     return columns(True, STATE_SIZE), columns(False, DECODED_SIZE)
 
 
-def system(nav: Navigator, x, u, jacobians=None):
-    """(F (27, 27), B (27, 12)) of δė = F δe + B n at the navigator state x (16,) driven
-    by the decoded sample u (12,); see the module docstring. ``jacobians``: the
-    navigator's (J_x, J_u) at that point when already known (``jacobians_along``)."""
+def system(nav: Navigator, x, u, jacobians=None, calibration=False):
+    """(F (n, n), B (n, 12)) of δė = F δe + B n at the navigator state x (16,) driven
+    by the decoded sample u (12,); see the module docstring. n = 27, or 27 + N_CAL with
+    ``calibration`` (the CAL block after the 27). ``jacobians``: the navigator's
+    (J_x, J_u) at that point when already known (``jacobians_along``)."""
     jx, ju = nav.jacobians(x, u) if jacobians is None else jacobians
     T, Tinv = coordinates(x[_Q])
-    F = np.zeros((N, N))
+    n = N + (N_CAL if calibration else 0)
+    F = np.zeros((n, n))
     F[:N_NAV, :N_NAV] = Tinv @ jx @ T
     # φ is defined through the moving q: d/dt of T⁺ adds ½ (C_eb ω_rel) × φ, with
     # ω_rel = ω_b − C_ebᵀ ω_e the rate relative to the Earth (body axes).
     C = dcm(x[_Q])
     w_rel = np.asarray(x[_W], float) - C.T @ np.array([0.0, 0.0, nav.omega_e])
     F[PHI, PHI] += 0.5 * _skew(C @ w_rel)
-    B = np.zeros((N, DECODED_SIZE))
+    B = np.zeros((n, DECODED_SIZE))
     B[:N_NAV] = Tinv @ ju
-    F[:N_NAV, N_NAV:] = B[:N_NAV]            # a constant bias enters like its noise
+    F[:N_NAV, N_NAV:N] = B[:N_NAV]           # a constant bias enters like its noise
+    if calibration:                          # δu = W f_O: B_nav (I ⊗ f_Oᵀ) vec(W)
+        F[:N_NAV, N:] = B[:N_NAV] @ calibration_input(u[_F])
     return F, B
+
+
+def calibration_input(f_O):
+    """∂δu/∂vec(W) (12, 36) = I₁₂ ⊗ f_Oᵀ: the decoded-sample error of the calibration
+    states at the specific force f_O (3,) [m/s²] (vec row-major)."""
+    return np.kron(np.eye(DECODED_SIZE), np.asarray(f_O, float).reshape(1, 3))
+
+
+def reading_calibration(scale_factor, misalignment):
+    """E (18, 3): reading error E f of each accelerometer under the common specific force
+    f, k e_j + m₀ e_(j+1) + m₁ e_(j+2) in row (i, j) (reading order), from the scale
+    factors (6, 3) [-] and misalignments (6, 3, 2) [rad] (module docstring)."""
+    k = np.asarray(scale_factor, float).reshape(6, 3)
+    m = np.asarray(misalignment, float).reshape(6, 3, 2)
+    E = np.zeros((6, 3, 3))
+    for j in range(3):
+        E[:, j, j] = k[:, j]
+        E[:, j, (j + 1) % 3] = m[:, j, 0]
+        E[:, j, (j + 2) % 3] = m[:, j, 1]
+    return E.reshape(18, 3)
+
+
+def calibration_state(nav: Navigator, scale_factor, misalignment):
+    """vec(W) (36,) = vec(D E) of an instrument's scale factors and misalignments."""
+    return (decoding_matrix(nav) @ reading_calibration(scale_factor, misalignment)).ravel()
+
+
+def calibration_covariance(nav: Navigator, sigma_k, sigma_m):
+    """Cov vec(W) (36, 36) for independent scale factors of 1σ ``sigma_k`` [-] and
+    misalignment angles of 1σ ``sigma_m`` [rad]: (D ⊗ I₃) Σ_E (D ⊗ I₃)ᵀ, Σ_E diagonal
+    over vec(E) (each entry of E is one accelerometer's k, m₀ or m₁)."""
+    var = np.diag(reading_calibration(np.full((6, 3), sigma_k**2),
+                                      np.full((6, 3, 2), sigma_m**2)).ravel())
+    K = np.kron(decoding_matrix(nav), np.eye(3))
+    return K @ var @ K.T
 
 
 def _skew(v):
