@@ -12,7 +12,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ggins.analysis.consistency import BLOCKS, _start, monte_carlo, run, scenario_error
+from ggins.analysis.consistency import (BLOCKS, CAL_LABELS, _start, calibration_observability,
+                                       monte_carlo, run, run_to_json, scenario_error, summary)
 from ggins.master.scenario import load
 from ggins.nav import error_model as em
 from ggins.nav.aided import AidedNavigator, filter_layout, initial_covariance
@@ -172,6 +173,14 @@ def test_one_minute_of_calibrated_flight_is_consistent():
         assert r.nees(b)[1:].mean() < 12.0, (b, r.nees(b))
     np.testing.assert_allclose(r.calibration_estimate, r.calibration - e[-1], rtol=0,
                                atol=1e-6 * r.calibration_sigma.min())
+    obs = calibration_observability(r)
+    p = obs["principal"]
+    assert np.all(np.diff(p) >= 0) and 0 < p[0] and p[-1] <= 1 + 1e-9
+    assert np.all(obs["ratio"] <= 1 + 1e-9) and np.all(obs["decoded"] <= 1 + 1e-9)
+    assert p[0] <= obs["ratio"].min() + 1e-12          # no single state beats the best combination
+    assert "principal combinations" in summary(r)
+    doc = run_to_json(r, sc.name)["calibration"]
+    assert set(doc["states"]) == set(CAL_LABELS) and len(CAL_LABELS) == em.N_CAL
 
 
 @pytest.mark.slow
@@ -184,3 +193,19 @@ def test_ten_runs_of_calibrated_flight_are_consistent():
     clo, chi = res.band(dof=em.N_CAL)
     assert clo < res.cal_nees.mean() < chi, res.cal_nees
     assert np.mean(np.abs(res.cal_err / res.cal_sig) < 2.0) > 0.9
+
+
+def test_the_discretisation_of_constant_states_is_the_whole_van_loan():
+    """discretise(..., constants=36) against Van Loan's method on the whole system."""
+    rng = np.random.default_rng(4)
+    F = np.zeros((63, 63))
+    F[:27] = rng.normal(0, 0.3, (27, 63))
+    B = np.zeros((63, 12))
+    B[:27] = rng.normal(0, 1.0, (27, 12))
+    Q = np.diag(rng.uniform(0.5, 2.0, 12))
+    whole = em.discretise(F, B, Q, 0.1)
+    split = em.discretise(F, B, Q, 0.1, constants=36)
+    for a, b in zip(whole, split):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    with pytest.raises(ValueError, match="constant states"):
+        em.discretise(F.T, B, Q, 0.1, constants=36)

@@ -43,6 +43,9 @@ _AXES = "ned"
 BIAS_LABELS = (*((f"f_O_{a}", "m/s2") for a in "xyz"),
                *((f"S{ij}", "1/s2") for ij in ("11", "22", "33", "12", "13", "23")),
                *((f"wdot_{a}", "rad/s2") for a in "xyz"))
+#: The 36 calibration states (ggins.nav.error_model CAL, vec(W) row-major): W[u, f_c],
+#: the error of decoded component u per unit specific force along body axis c.
+CAL_LABELS = tuple(f"W[{u},f_{c}]" for u, _ in BIAS_LABELS for c in "xyz")
 #: Steps between two progress reports of a run.
 _PROGRESS_EVERY = 2000
 #: The dask event topic on which Monte-Carlo tasks report simulated seconds.
@@ -109,7 +112,8 @@ class AidedRun:
     GNSS epochs inside the last record interval (False in an outage);
     counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step;
     calibration, calibration_estimate, calibration_sigma (36,): with the CAL block, the
-    true vec(W), the filter's estimate and 1-σ at the end (else None).
+    true vec(W), the filter's estimate and 1-σ at the end (else None); specific_force
+    (3,): the mean decoded f_O over the run [m/s², body axes].
     """
     t: np.ndarray
     truth: np.ndarray
@@ -127,6 +131,7 @@ class AidedRun:
     calibration: np.ndarray | None = None
     calibration_estimate: np.ndarray | None = None
     calibration_sigma: np.ndarray | None = None
+    specific_force: np.ndarray | None = None
 
     def nees(self, block):
         """NEES (m,) of a block of the filter state (a BLOCKS name or a slice)."""
@@ -228,9 +233,12 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
 
     record(0, 0, stream.at(0)[1])
     seen_gnss = False
+    f_sum = np.zeros(3)
     t0 = time.perf_counter()
     for k in range(n):
         readings, state = stream.at(k)
+        if k % every == 0:
+            f_sum += aided._D[0:3] @ readings
         sample = sensors.at(k, state)
         seen_gnss |= sample.gnss_valid
         aided.step(readings.tolist(), h, sample)
@@ -259,7 +267,7 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
                     out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost,
-                    true_cal, cal_est, cal_sig)
+                    true_cal, cal_est, cal_sig, f_sum / max(1, -(-n // every)))
 
 
 # ------------------------------------------------------------------ Monte-Carlo
@@ -280,11 +288,17 @@ def _mc_task(scenario, duration, seed, record_every):
     ned = [r.ned(c[0]) for c in CHANNELS]
     sb = slice(em.N_NAV, em.N)
     eb, Pb = r.error[-1, sb], r.P[-1, sb, sb]
-    return dict(t=r.t, nees=np.stack([r.nees(b) for b in BLOCKS], -1),
-                err=np.concatenate([e for e, _ in ned], -1),
-                sig=np.concatenate([s for _, s in ned], -1),
-                bias_err=eb, bias_sig=np.sqrt(np.diag(Pb)),
-                bias_nees=float(eb @ np.linalg.solve(Pb, eb)), counts=r.counts)
+    out = dict(t=r.t, nees=np.stack([r.nees(b) for b in BLOCKS], -1),
+               err=np.concatenate([e for e, _ in ned], -1),
+               sig=np.concatenate([s for _, s in ned], -1),
+               bias_err=eb, bias_sig=np.sqrt(np.diag(Pb)),
+               bias_nees=float(eb @ np.linalg.solve(Pb, eb)), counts=r.counts)
+    if r.calibration is not None:
+        c = slice(em.N_FILTER, em.N_FILTER + em.N_CAL)
+        ec, Pc = r.error[-1, c], r.P[-1, c, c]
+        out.update(cal_err=ec, cal_sig=np.sqrt(np.diag(Pc)),
+                   cal_nees=float(ec @ np.linalg.solve(Pc, ec)))
+    return out
 
 
 def _add_counts(counts) -> dict:
@@ -303,7 +317,8 @@ class ConsistencyResult:
     (N, m, 9): error and 1-σ on local-level N, E, D for r [m], v [m/s], att [rad];
     bias_err, bias_sig (N, 12): decoded-sample bias error and 1-σ at the end;
     bias_nees (N,); seeds (N,); counts: {measurement: [accepted, refused]} over
-    the runs."""
+    the runs; cal_err, cal_sig (N, 36), cal_nees (N,): the same for the calibration
+    states, with them (else None)."""
     scenario: str
     t: np.ndarray
     nees: np.ndarray
@@ -314,6 +329,9 @@ class ConsistencyResult:
     bias_nees: np.ndarray
     seeds: np.ndarray
     counts: dict = dataclasses.field(default_factory=dict)
+    cal_err: np.ndarray | None = None
+    cal_sig: np.ndarray | None = None
+    cal_nees: np.ndarray | None = None
 
     @property
     def runs(self) -> int:
@@ -374,7 +392,16 @@ class ConsistencyResult:
                                 in zip(BIAS_LABELS, self.bias_sig.mean(0))}},
             "measurements": {name: {"accepted": int(a), "refused": int(r)}
                              for name, (a, r) in self.counts.items()},
+            **({} if self.cal_err is None else {"calibration": self._calibration_stats()}),
         }
+
+    def _calibration_stats(self) -> dict:
+        lo, hi = self.band(dof=em.N_CAL)
+        b = np.abs(self.cal_err / self.cal_sig)
+        return {"nees_mean": float(self.cal_nees.mean()), "states": em.N_CAL,
+                "band_95": [float(lo), float(hi)],
+                "fraction_within_1_sigma": float(np.mean(b < 1)),
+                "fraction_within_2_sigma": float(np.mean(b < 2))}
 
     def table(self) -> str:
         lo, hi = self.band()
@@ -402,6 +429,13 @@ class ConsistencyResult:
         lines.append("  final 1-sigma, f_O [m/s2] " + " ".join(f"{s:.2e}" for s in sig0[0:3])
                      + "; S [1/s2] " + " ".join(f"{s:.2e}" for s in sig0[3:9])
                      + "; wdot [rad/s2] " + " ".join(f"{s:.2e}" for s in sig0[9:12]))
+        if self.cal_err is not None:
+            c = self._calibration_stats()
+            lines.append(f"calibration states at the end: NEES̄ {c['nees_mean']:.3f} "
+                         f"({em.N_CAL} states, band [{c['band_95'][0]:.3f}, "
+                         f"{c['band_95'][1]:.3f}]); |error| < 1σ in "
+                         f"{100 * c['fraction_within_1_sigma']:.1f} %, < 2σ in "
+                         f"{100 * c['fraction_within_2_sigma']:.1f} % of the components")
         return "\n".join(lines)
 
 
@@ -418,10 +452,11 @@ def monte_carlo(scenario, runs=20, duration=None, record_every=None, first_seed=
     out = run_tasks(_mc_task, [(scenario, duration, int(s), every) for s in seeds],
                     scheduler=scheduler, n_workers=n_workers, progress=progress,
                     desc="consistency", topic=PROGRESS_TOPIC, total=runs * seconds)
-    stack = lambda key: np.array([o[key] for o in out])  # noqa: E731
+    stack = lambda key: np.array([o[key] for o in out]) if key in out[0] else None  # noqa: E731
     return ConsistencyResult(scenario.name, out[0]["t"], stack("nees"), stack("err"),
                              stack("sig"), stack("bias_err"), stack("bias_sig"),
-                             stack("bias_nees"), seeds, _add_counts(o["counts"] for o in out))
+                             stack("bias_nees"), seeds, _add_counts(o["counts"] for o in out),
+                             stack("cal_err"), stack("cal_sig"), stack("cal_nees"))
 
 
 # ------------------------------------------------------------------------ plots
@@ -508,7 +543,64 @@ def run_to_json(r: AidedRun, name: str, outages=()) -> dict:
                                for (label, unit), t, e, s in
                                zip(BIAS_LABELS, r.bias, r.estimate, r.estimate_sigma)},
             "measurements": {k: {"accepted": int(a), "refused": int(b)}
-                             for k, (a, b) in r.counts.items()}}
+                             for k, (a, b) in r.counts.items()},
+            **({} if r.calibration is None else {"calibration": _calibration_json(r)})}
+
+
+def _calibration_json(r: AidedRun) -> dict:
+    obs = calibration_observability(r)
+    return {"specific_force_mean": [float(v) for v in r.specific_force],
+            "states": {label: {"true": float(t), "estimate": float(e), "sigma": float(s),
+                               "sigma_ratio": float(q)} for label, t, e, s, q in
+                       zip(CAL_LABELS, r.calibration, r.calibration_estimate,
+                           r.calibration_sigma, obs["ratio"])},
+            "principal_sigma_ratios": [float(v) for v in obs["principal"]],
+            "decoded_error_sigma_ratio": {label: float(v) for (label, _), v in
+                                          zip(BIAS_LABELS, obs["decoded"])}}
+
+
+def calibration_observability(r: AidedRun) -> dict:
+    """What the aiding of run r has made observable of the calibration states, from the
+    filter's covariance at the start (the prior P₀) and at the end (P):
+
+    - ``ratio`` (36,): σ_post/σ_prior of each state vec(W) (CAL_LABELS order);
+    - ``principal`` (36,): σ_post/σ_prior along the principal combinations, ascending:
+      the square roots of the eigenvalues of L⁻¹ P L⁻ᵀ, P₀ = L Lᵀ (1: still at the prior;
+      a combination with a small one is observable);
+    - ``decoded`` (12,): σ_post/σ_prior of b + W f̄, the decoded-sample error at the
+      run's mean specific force f̄ (bias and calibration together, BIAS_LABELS order).
+    """
+    cal = slice(em.N_FILTER, em.N_FILTER + em.N_CAL)
+    P0, P = r.P[0], r.P[-1]
+    L = np.linalg.cholesky(P0[cal, cal])
+    Li = np.linalg.inv(L)
+    principal = np.sqrt(np.maximum(np.linalg.eigvalsh(Li @ P[cal, cal] @ Li.T), 0.0))
+    J = np.zeros((12, em.N_FILTER + em.N_CAL))
+    J[:, em.N_NAV:em.N] = np.eye(12)
+    J[:, cal] = em.calibration_input(r.specific_force)
+    var = lambda M: np.einsum("ij,jk,ik->i", J, M[:J.shape[1], :J.shape[1]], J)  # noqa: E731
+    return {"ratio": np.sqrt(np.diag(P)[cal] / np.diag(P0)[cal]), "principal": principal,
+            "decoded": np.sqrt(var(P) / var(P0))}
+
+
+def _calibration_lines(r: AidedRun) -> list[str]:
+    obs = calibration_observability(r)
+    ratio = obs["ratio"].reshape(12, 3)
+    z = np.abs(r.calibration - r.calibration_estimate) / r.calibration_sigma
+    f = r.specific_force
+    lines = [f"calibration W (decoded error per unit specific force; mean f_O "
+             f"[{f[0]:.3g}, {f[1]:.3g}, {f[2]:.3g}] m/s2): sigma_post/sigma_prior per "
+             "column f_x f_y f_z, and of b + W f_mean (bias and calibration together):"]
+    for i, (label, _) in enumerate(BIAS_LABELS):
+        lines.append(f"  {label:>7}: " + " ".join(f"{v:6.3f}" for v in ratio[i])
+                     + f"   b+Wf {obs['decoded'][i]:6.3f}")
+    p = obs["principal"]
+    lines.append(f"  principal combinations: {np.sum(p < 0.5)} of {em.N_CAL} below 0.5, "
+                 f"{np.sum(p > 0.95)} above 0.95 (at the prior); smallest "
+                 + " ".join(f"{v:.3f}" for v in p[:6]))
+    lines.append(f"  calibration error at the end: max |error|/sigma {z.max():.2f}, "
+                 f"{100 * np.mean(z < 2):.1f} % within 2 sigma")
+    return lines
 
 
 def summary(r: AidedRun, outages=()) -> str:
@@ -548,4 +640,6 @@ def summary(r: AidedRun, outages=()) -> str:
     for (label, unit), t, e, s in zip(BIAS_LABELS, r.bias, r.estimate, r.estimate_sigma):
         lines.append(f"  {label:>7} [{unit}]: {t:+.3e} / {e:+.3e} / {s:.2e}")
     lines.append(f"max |bias error|/σ at the end: {ratio[-1, :12].max():.2f}")
+    if r.calibration is not None:
+        lines += _calibration_lines(r)
     return "\n".join(lines)

@@ -333,7 +333,8 @@ class AidedNavigator:
             return
         if self._cache is None or self._cache[0] != n:
             Qu = em.noise_intensity(self.nav, self._reading_psd(h))
-            Phi_d, Q_d = em.discretise(self._F, self._B, Qu, n * h)
+            Phi_d, Q_d = em.discretise(self._F, self._B, Qu, n * h,
+                                       em.N_CAL if self._calibrated else 0)
             Phi, Qd = np.zeros((self.layout.n,) * 2), np.zeros((self.layout.n,) * 2)
             dyn = np.ix_(self._dynamic, self._dynamic)
             Phi[dyn], Qd[dyn] = Phi_d, Q_d
