@@ -142,12 +142,22 @@ def build_vehicle(out_dir: str | Path) -> Path:
     return Path(fmu)
 
 
+def _navigator_reference_files(run, folder, fmi):
+    from ggins.build import docs as fmudocs
+    return fmudocs.write_reference_files(run, folder, fmi)
+
+
+#: Native model -> writer of the cross-check reference files beside its FMU:
+#: f(reference run, the FMU's folder, FMI version).
+REFERENCE_FILES = {"GGNavigator": _navigator_reference_files}
+
+
 def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None,
                platforms=None) -> dict[str, Path]:
     """Build the FMUs into out_dir; return {name: path of the .fmu}.
 
-    ``models``: names among SLAVES (the Python FMUs), "native" (both native
-    GGNavigator FMUs, NATIVE_FMUS) and "vehicle" (the example vehicle, VEHICLE_FMU);
+    ``models``: names among SLAVES (the Python FMUs), "native" (the FMI 2.0 and 3.0 FMUs
+    of every native model, ggins.build.native.NATIVE_MODELS) and "vehicle" (the example vehicle, VEHICLE_FMU);
     default all. Every navigator FMU gets its reference
     files beside it, every FMU its documentation/. The native FMUs need a C compiler:
     without one, or if it fails, ``note`` (default: a warning) gets one line saying
@@ -184,15 +194,20 @@ def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None,
             say = note or _warn
             try:
                 have = nativebuild.targets(platforms, say)
-                for fmi in nativebuild.NATIVE_FMUS:
-                    path = nativebuild.build_native_fmu(fmi, out_dir, defaults,
-                                                        docs("GGNavigator", "native", fmi),
-                                                        platforms=have)
-                    fmudocs.write_reference_files(run, path.parent, fmi)
-                    built[nativebuild.NATIVE_FMUS[fmi].parent.as_posix()] = path
             except nativebuild.NativeBuildError as exc:
-                message = f"native GGNavigator FMUs not built: {exc}"
-                say(message)
+                say(f"native {', '.join(nativebuild.NATIVE_MODELS)} FMUs not built: {exc}")
+                have = []
+            for m in nativebuild.NATIVE_MODELS.values() if have else ():
+                try:
+                    for fmi in m.c_files:
+                        path = nativebuild.build_native_fmu(fmi, out_dir, defaults,
+                                                            docs(m.identifier, "native", fmi),
+                                                            platforms=have, model=m.identifier)
+                        if m.identifier in REFERENCE_FILES:
+                            REFERENCE_FILES[m.identifier](run, path.parent, fmi)
+                        built[m.fmu(fmi).as_posix()] = path
+                except nativebuild.NativeBuildError as exc:
+                    say(f"native {m.identifier} FMUs not built: {exc}")
     if "vehicle" in models:
         built["vehicle"] = build_vehicle(out_dir)
     return built
@@ -249,16 +264,16 @@ def ensure_fmus(out_dir: str | Path = DEFAULT_OUT, note=None) -> str | None:
     """
     from ggins.build import cc as cbuild
     from ggins.build import native as nativebuild
-    from ggins.fmi.artifacts import NATIVE_FMUS
 
     out_dir = Path(out_dir)
     stale = stale_fmus(out_dir)
     has_cc = cbuild.find_cc() is not None
-    native = {fmi: out_dir / rel for fmi, rel in NATIVE_FMUS.items()}
+    native = {(m.identifier, fmi): out_dir / m.fmu(fmi)
+              for m in nativebuild.NATIVE_MODELS.values() for fmi in m.c_files}
     # The native sources are looked at only when a native FMU can be built or is there.
     defaults = navigator_defaults() if has_cc or any(p.is_file() for p in native.values()) \
         else None
-    if has_cc and nativebuild.stale_native(out_dir, defaults):
+    if has_cc and nativebuild.stale_natives(out_dir, defaults):
         stale.append("native")
     if vehicle_stale(out_dir):
         stale.append("vehicle")
@@ -272,17 +287,17 @@ def ensure_fmus(out_dir: str | Path = DEFAULT_OUT, note=None) -> str | None:
     if stale:
         if note is not None:
             names = [f"{m}.fmu" if m in SLAVES else VEHICLE_FMU if m == "vehicle"
-                     else "the native GGNavigator FMUs" for m in stale]
+                     else "the native FMUs" for m in stale]
             note(f"building {', '.join(names)} into {out_dir} "
                  "(missing or built from other sources)")
         build_fmus(out_dir, stale, note=failed)
-    old = [native[fmi] for fmi in (nativebuild.stale_native(out_dir, defaults) if defaults
-                                   else ()) if native[fmi].is_file()]
+    old = [native[key] for key in (nativebuild.stale_natives(out_dir, defaults) if defaults
+                                   else ()) if native[key].is_file()]
     for path in old:                                # never run an older binary
         path.unlink()
     if old and not problem:
-        failed("native GGNavigator FMUs of other sources removed: no C compiler (cc) on "
-               "PATH to rebuild them")
+        failed(f"native {', '.join(sorted({p.stem for p in old}))} FMUs of other sources "
+               "removed: no C compiler (cc) on PATH to rebuild them")
     if had_systems and (stale or old):
         from ggins.build.systems import write_systems
         write_systems(out_dir)

@@ -1,31 +1,40 @@
-"""Build the native GGNavigator FMUs, FMI 2.0 and FMI 3.0, from the C in ``native/``.
+"""Build the native FMUs, FMI 2.0 and FMI 3.0, from the C in ``native/``.
 
-The C (``ggins/native/`` when installed, ``native/`` in a checkout):
+One builder for every native model: ``NATIVE_MODELS`` is the table of them
+(:class:`NativeModel`: its variable table, its C prefix, its hand-written C files). Each
+FMU is built the same way. For GGNavigator the C (``ggins/native/`` when installed,
+``native/`` in a checkout) is:
 
 - the core, ``ggnav_core.c/.h``: the navigator, a mirror of ggins/nav/navigator.py;
 - the FMU model both FMI versions share, ``ggnav_fmu.h``, ``ggnav_fmu.c`` (lifecycle,
   values, step) and ``ggnav_fmustate.c`` (FMU states and their serialization);
 - one thin wrapper per FMI version, ``ggnav_fmi2.c`` and ``ggnav_fmi3.c``.
 
-Generated here for each FMU: ``ggnav_variables.h/.c`` from the variable table
-(ggins.fmi.variables: value references, names, start values) and ``ggnav_build.h`` (the
-build id, a hash of every other source file, and the instantiation token derived
+Generated here for each FMU: ``<prefix>_variables.h/.c`` from the variable table
+(ggins.fmi.variables: value references, names, start values) and ``<prefix>_build.h``
+(the build id, a hash of every other source file, and the instantiation token derived
 from it). The standard FMI headers come from fmpy's copy. Everything is compiled
 from the FMU's own ``sources/`` folder, so that folder alone builds the binary.
 
-Written (the paths are fixed):
+Written (the paths are fixed, ggins.fmi.artifacts.native_fmu):
 
-    OUT/native/fmi2/GGNavigator.fmu     FMI 2.0, <SourceFiles> in modelDescription.xml
-    OUT/native/fmi3/GGNavigator.fmu     FMI 3.0, sources/buildDescription.xml
+    OUT/native/fmi2/NAME.fmu     FMI 2.0, <SourceFiles> in modelDescription.xml
+    OUT/native/fmi3/NAME.fmu     FMI 3.0, sources/buildDescription.xml
 
-each with ``binaries/<platform>/GGNavigator.<so|dll|dylib>`` for every platform built
+each with ``binaries/<platform>/NAME.<so|dll|dylib>`` for every platform built
 (ggins.build.cc.PLATFORMS; FMI 2.0 names no folder for aarch64), ``sources/`` and
 ``documentation/``; the reference files are written beside them by ggins.build.fmus.
+
+To add a model: its variable table in ggins.fmi.variables, its C files in ``native/``
+(``<prefix>_*.c/.h``, including ``<prefix>_variables.h`` and ``<prefix>_build.h``), and
+one ``NativeModel`` entry in ``NATIVE_MODELS`` below; ``ggins build`` then builds it
+(``models`` "native" builds them all).
 Two builds of the same sources are the same bytes (ggins.build.cc; the zip's
 timestamps fixed, its members sorted).
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import platform as _platform
 import sys
@@ -36,15 +45,44 @@ from pathlib import Path
 
 from ggins import __version__
 from ggins.build import cc as cbuild
-from ggins.fmi.artifacts import DEFAULT_EXPERIMENT, NATIVE_FMUS, resource_dir
-from ggins.fmi.variables import (NAVIGATOR, c_sources, fmi2_model_description, fmi3_build_description,
-                        fmi3_model_description)
+from ggins.fmi.artifacts import DEFAULT_EXPERIMENT, native_fmu, resource_dir
+from ggins.fmi.variables import (NAVIGATOR, Model, c_sources, fmi2_model_description,
+                                 fmi3_build_description, fmi3_model_description)
 
-MODEL = NAVIGATOR.identifier
-#: The hand-written C of each FMU, in compilation order after the generated file.
-C_FILES = {2: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi2.c"),
-           3: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi3.c")}
-HEADERS = ("ggnav_core.h", "ggnav_fmu.h")
+
+@dataclasses.dataclass(frozen=True)
+class NativeModel:
+    """One native model: ``model`` its variable table (ggins.fmi.variables), ``prefix``
+    the stem of its C names (``<prefix>_variables.h``, ``<prefix>_build.h`` defining
+    ``<PREFIX>_BUILD_ID`` and ``<PREFIX>_TOKEN``), ``headers`` its hand-written headers,
+    ``c_files`` {FMI version: its hand-written C files, in compilation order after the
+    generated ``<prefix>_variables.c``}."""
+    model: Model
+    prefix: str
+    headers: tuple
+    c_files: dict
+
+    @property
+    def identifier(self) -> str:
+        return self.model.identifier
+
+    def fmu(self, fmi: int) -> Path:
+        """Its FMU's path relative to the output folder."""
+        return native_fmu(self.identifier, fmi)
+
+
+#: The native models, by model identifier: what ``ggins build`` builds as "native".
+NATIVE_MODELS = {m.identifier: m for m in (
+    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", "ggnav_fmu.h"),
+                {2: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi2.c"),
+                 3: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi3.c")}),
+)}
+MODEL = NAVIGATOR.identifier            # the default model of the functions below
+#: GGNavigator's C (kept as names: the tests and tools build from them).
+C_FILES = NATIVE_MODELS[MODEL].c_files
+HEADERS = NATIVE_MODELS[MODEL].headers
+#: GGNavigator's FMUs by FMI version, relative to the output folder.
+NATIVE_FMUS = {fmi: NATIVE_MODELS[MODEL].fmu(fmi) for fmi in (2, 3)}
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
 #: Compiler flags besides ggins.build.cc's: export the FMI functions only.
@@ -54,6 +92,15 @@ EXTRA_FLAGS = ("-fvisibility=hidden",)
 class NativeBuildError(RuntimeError):
     """The native FMUs cannot be built here (no compiler, a compiler error, a platform
     without an FMI binaries folder name); the message says which."""
+
+
+def native_model(model: str = MODEL) -> NativeModel:
+    """The NATIVE_MODELS entry of a model identifier (KeyError naming the known ones)."""
+    try:
+        return NATIVE_MODELS[model]
+    except KeyError:
+        raise KeyError(f"no native model {model!r}; native models: "
+                       f"{', '.join(NATIVE_MODELS)}") from None
 
 
 def native_dir() -> Path:
@@ -67,9 +114,9 @@ def fmi_headers_dir() -> Path:
     return Path(fmpy.__file__).resolve().parent / "c-code"
 
 
-def binary_path(fmi: int, platform: str | None = None) -> str:
-    """Path of the binary inside an FMU of FMI ``fmi`` for ``platform`` (a name in
-    ggins.build.cc.PLATFORMS; default: this machine's)."""
+def binary_path(fmi: int, platform: str | None = None, model: str = MODEL) -> str:
+    """Path of the binary inside ``model``'s FMU of FMI ``fmi`` for ``platform`` (a name
+    in ggins.build.cc.PLATFORMS; default: this machine's)."""
     name = platform or cbuild.host_platform()
     if name is None:
         raise NativeBuildError(f"no FMI binaries folder for platform {sys.platform!r} "
@@ -77,7 +124,7 @@ def binary_path(fmi: int, platform: str | None = None) -> str:
     p = cbuild.PLATFORMS[name]
     if p.folder(fmi) is None:
         raise NativeBuildError(f"FMI 2.0 names no binaries folder for {name}")
-    return f"binaries/{p.folder(fmi)}/{MODEL}{p.ext}"
+    return f"binaries/{p.folder(fmi)}/{native_model(model).identifier}{p.ext}"
 
 
 def targets(platforms=None, note=print) -> list[str]:
@@ -95,6 +142,7 @@ def targets(platforms=None, note=print) -> list[str]:
     return have
 
 
+
 def build_id(files: dict[str, bytes]) -> str:
     """Hash of the source files {name: bytes} (names sorted): the build's identity."""
     h = hashlib.sha256()
@@ -103,35 +151,42 @@ def build_id(files: dict[str, bytes]) -> str:
     return h.hexdigest()[:20]
 
 
+
 def instantiation_token(build: str) -> str:
     """The FMI 2.0 guid / FMI 3.0 instantiation token of a build."""
     return "{" + str(uuid.UUID(hashlib.sha256(build.encode()).hexdigest()[:32])) + "}"
 
 
-def source_files(fmi: int, defaults: dict[str, float]) -> dict[str, bytes]:
-    """Every file of the FMU's ``sources/`` folder, ``ggnav_build.h`` included."""
+
+
+def source_files(fmi: int, defaults: dict[str, float], model: str = MODEL) -> dict[str, bytes]:
+    """Every file of ``model``'s FMU's ``sources/`` folder, ``<prefix>_build.h`` included."""
+    m = native_model(model)
     src, hdr = native_dir(), fmi_headers_dir()
-    files = {name: (src / name).read_bytes() for name in (*HEADERS, *C_FILES[fmi])}
+    files = {name: (src / name).read_bytes() for name in (*m.headers, *m.c_files[fmi])}
     files.update({name: (hdr / name).read_bytes() for name in FMI_HEADERS[fmi]})
-    files.update({name: text.encode() for name, text in c_sources(NAVIGATOR, defaults).items()})
-    build = build_id(files)
-    files["ggnav_build.h"] = (
+    files.update({name: text.encode() for name, text in
+                  c_sources(m.model, defaults, m.prefix).items()})
+    build, P = build_id(files), m.prefix.upper()
+    files[f"{m.prefix}_build.h"] = (
         f"/* Generated by ggins.build.native; do not edit. */\n"
-        f"#ifndef GGNAV_BUILD_H\n#define GGNAV_BUILD_H\n"
-        f"#define GGNAV_BUILD_ID \"{build}\"          /* hash of the other sources */\n"
-        f"#define GGNAV_TOKEN \"{instantiation_token(build)}\"\n#endif\n").encode()
+        f"#ifndef {P}_BUILD_H\n#define {P}_BUILD_H\n"
+        f"#define {P}_BUILD_ID \"{build}\"          /* hash of the other sources */\n"
+        f"#define {P}_TOKEN \"{instantiation_token(build)}\"\n#endif\n").encode()
     return files
 
 
-def compilation_units(fmi: int) -> list[str]:
-    """The C files of ``sources/`` to compile, in order."""
-    return ["ggnav_variables.c", *C_FILES[fmi]]
+def compilation_units(fmi: int, model: str = MODEL) -> list[str]:
+    """The C files of ``model``'s ``sources/`` to compile, in order."""
+    m = native_model(model)
+    return [f"{m.prefix}_variables.c", *m.c_files[fmi]]
 
 
 def build_of(files: dict[str, bytes]) -> str:
-    """The build id written in ``ggnav_build.h`` of a set of source files."""
-    text = files["ggnav_build.h"].decode()
-    return text.split('GGNAV_BUILD_ID "', 1)[1].split('"', 1)[0]
+    """The build id written in the ``<prefix>_build.h`` of a set of source files."""
+    name = next(n for n in files if n.endswith("_build.h"))
+    text = files[name].decode()
+    return text.split('_BUILD_ID "', 1)[1].split('"', 1)[0]
 
 
 def _write_zip(path: Path, members: dict[str, bytes]) -> None:
@@ -147,19 +202,21 @@ def _write_zip(path: Path, members: dict[str, bytes]) -> None:
     tmp.replace(path)
 
 
+
 def build_native_fmu(fmi: int, out_dir, defaults: dict[str, float], documentation=None,
-                     experiment=None, platforms=None) -> Path:
-    """Compile and package the native FMI ``fmi`` GGNavigator into
-    ``out_dir/native/fmi<fmi>/GGNavigator.fmu``; returns its path.
+                     experiment=None, platforms=None, model: str = MODEL) -> Path:
+    """Compile and package the native FMI ``fmi`` FMU of ``model`` (a NATIVE_MODELS
+    identifier) into ``out_dir/native/fmi<fmi>/<model>.fmu``; returns its path.
 
     ``documentation``: a folder whose files go to ``documentation/``. ``platforms``:
     the names (ggins.build.cc.PLATFORMS, see :func:`targets`) of the binaries it
     carries, those FMI ``fmi`` has a folder for; default this machine's.
     Raises NativeBuildError when a compiler is missing or fails.
     """
+    m = native_model(model)
     asked = platforms or [cbuild.host_platform()]
     if None in asked:
-        binary_path(fmi)                   # raises: this machine is none of PLATFORMS
+        binary_path(fmi, None, model)      # raises: this machine is none of PLATFORMS
     platforms = [n for n in asked if cbuild.PLATFORMS[n].folder(fmi) is not None]
     if not platforms:
         raise NativeBuildError(f"FMI {fmi}.0 names no binaries folder for {', '.join(asked)}")
@@ -167,24 +224,24 @@ def build_native_fmu(fmi: int, out_dir, defaults: dict[str, float], documentatio
     if lacking:
         raise NativeBuildError(cbuild.NO_CC if lacking == [cbuild.host_platform()]
                                else "; ".join(map(cbuild.missing, lacking)))
-    files = source_files(fmi, defaults)
-    units = compilation_units(fmi)
+    files = source_files(fmi, defaults, model)
+    units = compilation_units(fmi, model)
     info = {"token": instantiation_token(build_of(files)), "version": __version__}
     experiment = experiment or DEFAULT_EXPERIMENT
     members = {f"sources/{name}": data for name, data in files.items()}
     if fmi == 2:
-        md = fmi2_model_description(NAVIGATOR, defaults, info, units, experiment)
+        md = fmi2_model_description(m.model, defaults, info, units, experiment)
     else:
-        md = fmi3_model_description(NAVIGATOR, defaults, info, experiment)
-        members["sources/buildDescription.xml"] = fmi3_build_description(NAVIGATOR, units)
+        md = fmi3_model_description(m.model, defaults, info, experiment)
+        members["sources/buildDescription.xml"] = fmi3_build_description(m.model, units)
     members["modelDescription.xml"] = md
-    with tempfile.TemporaryDirectory(prefix=f"ggins_native_fmi{fmi}_") as tmp:
+    with tempfile.TemporaryDirectory(prefix=f"ggins_native_{m.prefix}_fmi{fmi}_") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
         for name, data in files.items():
             (src / name).write_bytes(data)
         for name in platforms:
-            binary = binary_path(fmi, name)
+            binary = binary_path(fmi, name, model)
             lib = Path(tmp) / Path(binary).parent.name / Path(binary).name
             lib.parent.mkdir()
             try:
@@ -198,10 +255,11 @@ def build_native_fmu(fmi: int, out_dir, defaults: dict[str, float], documentatio
             if p.is_file():
                 members[f"documentation/{p.relative_to(documentation).as_posix()}"] = \
                     p.read_bytes()
-    path = Path(out_dir) / NATIVE_FMUS[fmi]
+    path = Path(out_dir) / m.fmu(fmi)
     path.parent.mkdir(parents=True, exist_ok=True)
     _write_zip(path, members)
     return path
+
 
 
 def fmu_token(path) -> str | None:
@@ -215,12 +273,20 @@ def fmu_token(path) -> str | None:
     return root.get("guid") or root.get("instantiationToken")
 
 
-def stale_native(out_dir, defaults: dict[str, float]) -> list[int]:
-    """FMI versions whose native FMU in out_dir is missing or not of the current
-    sources (its token differs from the one the sources would be built with)."""
+
+
+def stale_native(out_dir, defaults: dict[str, float], model: str = MODEL) -> list[int]:
+    """FMI versions whose native FMU of ``model`` in out_dir is missing or not of the
+    current sources (its token differs from the one the sources would be built with)."""
+    m = native_model(model)
     stale = []
-    for fmi, rel in NATIVE_FMUS.items():
-        want = instantiation_token(build_of(source_files(fmi, defaults)))
-        if fmu_token(Path(out_dir) / rel) != want:
+    for fmi in m.c_files:
+        want = instantiation_token(build_of(source_files(fmi, defaults, model)))
+        if fmu_token(Path(out_dir) / m.fmu(fmi)) != want:
             stale.append(fmi)
     return stale
+
+
+def stale_natives(out_dir, defaults: dict[str, float]) -> list[tuple[str, int]]:
+    """(model, FMI version) of every native FMU in out_dir that is missing or stale."""
+    return [(name, fmi) for name in NATIVE_MODELS for fmi in stale_native(out_dir, defaults, name)]

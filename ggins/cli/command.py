@@ -325,12 +325,13 @@ def cmd_validate(args) -> int:
     current = artifacts.source_build_id()
     checks = {fmu_dir / f"{m}.fmu": fmubuild.stale_reason(fmu_dir, m, current)
               for m in artifacts.SLAVES}
-    stale_native = nativebuild.stale_native(fmu_dir, fmubuild.navigator_defaults())
-    for fmi, rel in artifacts.NATIVE_FMUS.items():
-        if (fmu_dir / rel).exists():
-            checks[fmu_dir / rel] = ("stale: not built from these sources (its "
-                                     "instantiation token differs)" if fmi in stale_native
-                                     else None)
+    stale_native = nativebuild.stale_natives(fmu_dir, fmubuild.navigator_defaults())
+    for m in nativebuild.NATIVE_MODELS.values():
+        for fmi in m.c_files:
+            if (fmu_dir / m.fmu(fmi)).exists():
+                checks[fmu_dir / m.fmu(fmi)] = (
+                    "stale: not built from these sources (its instantiation token differs)"
+                    if (m.identifier, fmi) in stale_native else None)
     for extra in (fmubuild.VEHICLE_FMU, "GGSystem.fmu"):
         if (fmu_dir / extra).exists():
             checks[fmu_dir / extra] = None

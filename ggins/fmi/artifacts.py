@@ -32,9 +32,16 @@ DEFAULT_EXPERIMENT = {"start_time": 0.0, "stop_time": 10.0, "step_size": 0.01}
 
 #: Data folders of the installed package: not ggins code, neither hashed nor bundled.
 SKIP_DIRS = {"__pycache__", "scenarios", "fmu_src", "native", "vehicle_example"}
-#: Where each native FMU goes, relative to the output folder, by FMI version.
-NATIVE_FMUS = {2: Path("native") / "fmi2" / f"{NAVIGATOR.identifier}.fmu",
-               3: Path("native") / "fmi3" / f"{NAVIGATOR.identifier}.fmu"}
+
+
+def native_fmu(model: str, fmi: int) -> Path:
+    """Where the native FMI ``fmi`` FMU of ``model`` (a model identifier) goes, relative
+    to the output folder: native/fmi<fmi>/<model>.fmu."""
+    return Path("native") / f"fmi{fmi}" / f"{model}.fmu"
+
+
+#: Where each native GGNavigator FMU goes, relative to the output folder, by FMI version.
+NATIVE_FMUS = {fmi: native_fmu(NAVIGATOR.identifier, fmi) for fmi in (2, 3)}
 
 
 # --------------------------------------------------------------------------- #
