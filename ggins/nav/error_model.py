@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ggins.nav.linalg import solve
 from ggins.nav.navigator import DECODED_SIZE, STATE_SIZE, Navigator
 
 DR, DV, DG, PHI, DW = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
@@ -125,7 +126,7 @@ def bias_to_readings(nav: Navigator):
     the decoded sample (D D⁺ = I), so a filter can take an estimated decoded-sample
     bias out of the readings before the navigator sees them."""
     D = decoding_matrix(nav)
-    return D.T @ np.linalg.inv(D @ D.T)
+    return solve(D @ D.T, D).T          # Dᵀ (D Dᵀ)⁻¹, D Dᵀ symmetric (ggins.nav.linalg)
 
 
 def noise_intensity(nav: Navigator, psd):

@@ -22,6 +22,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ggins.nav.linalg import solve
+
 #: Probability of the gate: an innovation is refused when its NIS exceeds the
 #: χ²(m) quantile of this probability. 1 − 1e-4 refuses one good measurement in
 #: 10,000 (one GNSS fix in about 3 h at 1 Hz) while a fix 10 km off, NIS ≈ 4e7, can
@@ -91,11 +93,11 @@ def update(x, P, y, H, R, gate=None) -> Update:
     H, R = np.atleast_2d(H), np.atleast_2d(R)
     r = y - H @ x                                   # innovation against the estimate
     S = H @ P @ H.T + R
-    nis = float(r @ np.linalg.solve(S, r))
+    nis = float(r @ solve(S, r))
     limit = GATE_THRESHOLDS[len(y)] if gate is None else gate
     if not nis <= limit:                            # NaN fails too
         return Update(x, P, nis, False)
-    K = np.linalg.solve(S, H @ P).T                 # P Hᵀ S⁻¹ (S and P symmetric)
+    K = solve(S, H @ P).T                           # P Hᵀ S⁻¹ (S and P symmetric)
     x = x + K @ r
     IKH = np.eye(len(x)) - K @ H
     P = IKH @ P @ IKH.T + K @ R @ K.T               # Joseph form
