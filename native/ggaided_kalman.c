@@ -24,19 +24,48 @@ double gga_gate_threshold(int dof)
     return dof >= 1 && dof <= 6 ? GATE_THRESHOLDS[dof - 1] : NAN;
 }
 
+/* C (n x m) = A (n x k) B (k x m), each element summed from l = 0 up (as a dot
+ * product in order), skipping the exact zeros of A and of B: skipping a zero term
+ * changes no sum (but the sign of a zero result), and the filter's matrices are mostly
+ * structural zeros (expm's M has 219 nonzeros of 2916). A transposed operand is
+ * copied out first. n, k, m <= 2 GGA_N. */
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C)
 {
-    int i, j, l;
-    for (i = 0; i < n; i++) {
-        for (j = 0; j < m; j++) {
-            double s = 0.0;
-            for (l = 0; l < k; l++) {
-                const double a = transa ? A[l * n + i] : A[i * k + l];
-                const double b = transb ? B[j * k + l] : B[l * m + j];
-                s = l == 0 ? a * b : s + a * b;
+    enum { MAX = 2 * GGA_N };
+    double At[MAX * MAX], Bt[MAX * MAX], val[MAX * MAX];
+    int col[MAX * MAX], start[MAX + 1], i, j, l, p;
+    if (transa) {
+        for (i = 0; i < n; i++)
+            for (l = 0; l < k; l++)
+                At[i * k + l] = A[l * n + i];
+        A = At;
+    }
+    if (transb) {
+        for (l = 0; l < k; l++)
+            for (j = 0; j < m; j++)
+                Bt[l * m + j] = B[j * k + l];
+        B = Bt;
+    }
+    for (l = 0, p = 0; l < k; l++) {          /* the nonzeros of B, row by row */
+        start[l] = p;
+        for (j = 0; j < m; j++)
+            if (B[l * m + j] != 0.0) {
+                col[p] = j;
+                val[p++] = B[l * m + j];
             }
-            C[i * m + j] = s;
+    }
+    start[k] = p;
+    for (i = 0; i < n * m; i++)
+        C[i] = 0.0;
+    for (i = 0; i < n; i++) {
+        double *c = C + i * m;
+        for (l = 0; l < k; l++) {
+            const double a = A[i * k + l];
+            if (a == 0.0)
+                continue;
+            for (p = start[l]; p < start[l + 1]; p++)
+                c[col[p]] = c[col[p]] + a * val[p];
         }
     }
 }
@@ -102,7 +131,8 @@ void gga_predict(double x[NF], double P[NF][NF], const double Phi[NF][NF],
     double PhiP[NF * NF], Q[NF * NF], xn[NF];
     int i;
     gga_matmul(NF, NF, NF, &Phi[0][0], 0, &P[0][0], 0, PhiP);
-    gga_matmul(NF, NF, NF, PhiP, 0, &Phi[0][0], 1, Q);
+    /* Phi P Phi^T as Phi (Phi P)^T (P is symmetric): Phi's sparse rows on the left */
+    gga_matmul(NF, NF, NF, &Phi[0][0], 0, PhiP, 1, Q);
     for (i = 0; i < NF * NF; i++)
         Q[i] = Q[i] + (&Qd[0][0])[i];
     gga_matmul(NF, NF, 1, &Phi[0][0], 0, x, 0, xn);

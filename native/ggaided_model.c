@@ -274,42 +274,11 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
-/* C (n x n) = A B for row-major n x n matrices, skipping the exact zeros of A and the
- * columns where the row of B is zero (lo[l] <= j < hi[l]: its nonzero span), the sums
- * of each element in the order l = 0, 1, ... Skipping an exact zero changes no sum
- * (but the sign of a zero), so this is gga_matmul on the structure of expm's M. */
-static void matmul_sparse(int n, const double *A, const double *B, double *Cm, int *lo, int *hi)
-{
-    int i, j, l;
-    for (l = 0; l < n; l++) {
-        lo[l] = n;
-        hi[l] = 0;
-        for (j = 0; j < n; j++)
-            if (B[l * n + j] != 0.0) {
-                if (j < lo[l])
-                    lo[l] = j;
-                hi[l] = j + 1;
-            }
-    }
-    memset(Cm, 0, sizeof(double) * (size_t)n * (size_t)n);
-    for (i = 0; i < n; i++) {
-        double *c = Cm + i * n;
-        for (l = 0; l < n; l++) {
-            const double a = A[i * n + l];
-            const double *b = B + l * n;
-            if (a == 0.0)
-                continue;
-            for (j = lo[l]; j < hi[l]; j++)
-                c[j] = c[j] + a * b[j];
-        }
-    }
-}
-
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
     double *term = work, *next = work + n * n, *scaled = work + 2 * n * n, norm = 0.0, div;
-    int lo[2 * GGA_N], hi[2 * GGA_N], s = 0, i, j, k;
+    int s = 0, i, j, k;
     for (i = 0; i < n; i++) {                 /* max row sum of |A| */
         double r = 0.0;
         for (j = 0; j < n; j++)
@@ -330,14 +299,14 @@ void gga_expm(int n, const double *A, double *E, double *work)
     for (i = 0; i < n; i++)
         term[i * n + i] = E[i * n + i] = 1.0;
     for (k = 1; k <= 12; k++) {
-        matmul_sparse(n, term, scaled, next, lo, hi);
+        gga_matmul(n, n, n, term, 0, scaled, 0, next);
         for (i = 0; i < n * n; i++) {
-            term[i] = next[i] / k;
+            term[i] = next[i] == 0.0 ? 0.0 : next[i] / k;   /* 0 / k is 0 */
             E[i] = E[i] + term[i];
         }
     }
     for (k = 0; k < s; k++) {
-        matmul_sparse(n, E, E, next, lo, hi);
+        gga_matmul(n, n, n, E, 0, E, 0, next);
         memcpy(E, next, sizeof(double) * (size_t)n * (size_t)n);
     }
 }

@@ -46,8 +46,9 @@ from pathlib import Path
 from ggins import __version__
 from ggins.build import cc as cbuild
 from ggins.fmi.artifacts import DEFAULT_EXPERIMENT, native_fmu, resource_dir
-from ggins.fmi.variables import (NAVIGATOR, Model, c_sources, fmi2_model_description,
-                                 fmi3_build_description, fmi3_model_description)
+from ggins.fmi.variables import (AIDED_NATIVE, NAVIGATOR, Model, c_sources,
+                                 fmi2_model_description, fmi3_build_description,
+                                 fmi3_model_description)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,10 +73,20 @@ class NativeModel:
 
 
 #: The native models, by model identifier: what ``ggins build`` builds as "native".
+def _c_files(*files: str, wrapper: str) -> dict:
+    return {fmi: (*files, wrapper.format(fmi)) for fmi in (2, 3)}
+
+
 NATIVE_MODELS = {m.identifier: m for m in (
-    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", "ggnav_fmu.h"),
-                {2: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi2.c"),
-                 3: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggnav_fmi3.c")}),
+    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", "ggnav_fmu.h", "gg_sha256.h"),
+                _c_files("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "gg_sha256.c",
+                         wrapper="ggnav_fmi{}.c")),
+    # The aided navigator: the navigator's core under the filter (ggaided_core.h).
+    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", "ggaided_fmu.h",
+                                          "gg_sha256.h"),
+                _c_files("ggnav_core.c", "ggaided_kalman.c", "ggaided_model.c",
+                         "ggaided_core.c", "ggaided_fmu.c", "ggaided_fmustate.c", "gg_sha256.c",
+                         wrapper="ggaided_fmi{}.c")),
 )}
 MODEL = NAVIGATOR.identifier            # the default model of the functions below
 #: GGNavigator's C (kept as names: the tests and tools build from them).

@@ -214,8 +214,8 @@ class Slave:
     def _array_elements(md) -> dict[str, tuple[str, int]]:
         """{FMI 2.0 element name: (array name, index)} from ggins' variable table of the
         model, if it has one (other FMI 3.0 FMUs are named by their own variables)."""
-        from ggins.fmi.variables import MODELS
-        model = MODELS.get(md.modelName)
+        from ggins.fmi.variables import FMI3_MODELS
+        model = FMI3_MODELS.get(md.modelName)
         if model is None:
             return {}
         return {e: (g.name, i) for g in model.groups for i, e in enumerate(g.elements)}

@@ -393,6 +393,71 @@ AIDED = Model(
     ))
 
 
+def _arrays(model: Model, arrays: dict, start=None) -> tuple:
+    """``model``'s groups with runs of its scalars merged into FMI 3.0 arrays: ``arrays``
+    {array name: (its FMI 2.0 scalar names, in order; its description)}. The FMI 2.0
+    names, units and descriptions stay the scalars'; ``start``: that of every element
+    of an input whose scalars have none (FMI requires one)."""
+    first = {names[0]: (a, names, text) for a, (names, text) in arrays.items()}
+    members = {n for names, _ in arrays.values() for n in names}
+    out = []
+    for g in model.groups:
+        if g.name in first:
+            a, names, text = first[g.name]
+            parts = [model.group(n) for n in names]
+            if len({(p.unit, p.causality, p.type) for p in parts}) != 1:
+                raise ValueError(f"{model.identifier}: {a} joins scalars of different kinds")
+            g = dataclasses.replace(g, name=a, elements=tuple(names),
+                                    descriptions=tuple(p.description for p in parts),
+                                    description=text, shape=(len(names),))
+        elif g.name in members:
+            continue
+        if g.causality == "input" and g.start is None and start is not None:
+            g = dataclasses.replace(g, start=start)
+        out.append(g)
+    return tuple(out)
+
+
+def _aided_native() -> Model:
+    """The native GGAidedNavigator's table: AIDED's variables (the same FMI 2.0 scalars
+    and names), the aiding inputs, sigmas and instrument errors as FMI 3.0 arrays, and the
+    filter's whole covariance P[28, 28] as an output (ggins.nav.error_model's state order)."""
+    vec = lambda stem, axes: tuple(f"{stem}_{a}" for a in axes)  # noqa: E731
+    arrays = {
+        "gnss_r": (vec("gnss_r", "xyz"), "GNSS position of O, ECEF (x, y, z) [m]; used when "
+                   "gnss_valid is true"),
+        "gnss_v": (vec("gnss_v", "xyz"), "GNSS velocity of O relative to the Earth, ECEF "
+                   "(x, y, z) [m/s]; used when gnss_valid is true"),
+        "st_q": (vec("st_q", "wxyz"), "star-tracker attitude body->ECEF, quaternion (w, x, y, "
+                 "z), scalar first; used when st_valid is true"),
+        **{f"sig_{q}": (vec(f"sig_{q}", "ned"), f"1-sigma of the {what} error, local level "
+                        f"(north, east, down) [{u}]")
+           for q, u, what in (("r", "m", "position"), ("v", "m/s", "velocity"),
+                              ("att", "rad", "attitude"))},
+    }
+    groups = {"bf": "xyz", "bs": ("xx", "yy", "zz", "xy", "xz", "yz"), "ba": "xyz"}
+    for stem, comps in groups.items():
+        what = next(t for n, _, t in INSTRUMENT_ERRORS if n.startswith(stem + "_"))
+        what = what.rsplit(",", 1)[0] if "," in what else what
+        arrays[stem] = (vec(stem, comps), f"estimated {what} ({', '.join(comps)})")
+        arrays["sig_" + stem] = (vec("sig_" + stem, comps),
+                                 f"1-sigma of the estimated {what} ({', '.join(comps)})")
+    n = 28
+    covariance = Group(
+        "P", "Real", _OUT, _CONT, None,
+        tuple(f"P_{i}_{j}" for i in range(n) for j in range(n)),
+        tuple(f"filter covariance, row {i}, column {j} (error-state order of "
+              "ggins.nav.error_model)" for i in range(n) for j in range(n)),
+        "the filter's covariance P[28, 28] of its error state (dr, dv, dg [E axes], phi "
+        "[E axes], dw [body], the decoded-sample biases f_O, S, dw, the baro bias; SI units), "
+        "at the time of the sigma outputs", "the filter's covariance", (n, n))
+    base = _arrays(AIDED, arrays, start=0.0)
+    flags = tuple(g for g in base if g.type == "Boolean")
+    reals = tuple(g for g in base if g.type != "Boolean")
+    return Model(AIDED.identifier, AIDED.description + "; native (C), with its covariance",
+                 (*reals, covariance, *flags))
+
+
 def _sensor_model() -> Model:
     """GGSensor's table: ggins.physics.sensor's parameters, kinematic inputs, readings and
     gravity outputs; then the Integer seed and the String earth."""
@@ -428,8 +493,14 @@ def _sensor_model() -> Model:
 
 
 SENSOR = _sensor_model()
+#: The native GGAidedNavigator (native/ggaided_*): AIDED's variables, arrays in FMI 3.0,
+#: and the covariance.
+AIDED_NATIVE = _aided_native()
 
 MODELS = {m.identifier: m for m in (NAVIGATOR, TRUTH, SENSOR, AIDED)}
+
+#: The table of each model's FMI 3.0 FMU (they are native): its arrays.
+FMI3_MODELS = {**MODELS, AIDED_NATIVE.identifier: AIDED_NATIVE}
 
 #: The navigator's initial-state parameter names, in OUTPUT_NAMES order (r, v, g, w, q).
 NAV_INIT_NAMES = tuple(n for g in ("r0", "v0", "g0", "w0", "q0")
@@ -449,7 +520,10 @@ assert AIDED.names("output")[:len(OUTPUT_NAMES) + len(SIGMA_NAMES)] == OUTPUT_NA
 # --------------------------------------------------------------------------- #
 
 def _num(x) -> str:
-    """A start value as XML text: floats with repr (round-trips exactly)."""
+    """A start value as XML text: floats with repr (round-trips exactly), Booleans as
+    true / false."""
+    if isinstance(x, bool):
+        return "true" if x else "false"
     if isinstance(x, float):
         return repr(x)
     return str(x)
@@ -622,7 +696,8 @@ def _c_double(x: float) -> str:
 
 
 def c_sources(model: Model, defaults, prefix: str = "ggnav") -> dict[str, str]:
-    """``{file name: text}`` of the generated C interface of ``model`` (Reals only).
+    """``{file name: text}`` of the generated C interface of ``model`` (Reals, then
+    Boolean inputs: ``<PREFIX>_FIRST_BOOLEAN``, ``<PREFIX>_NBOOLEANS``).
 
     ``<prefix>_variables.h``: the FMI 2.0 value-reference enum (one per scalar), the
     FMI 3.0 one (one per variable), the blocks of parameters, inputs and outputs,
@@ -630,12 +705,15 @@ def c_sources(model: Model, defaults, prefix: str = "ggnav") -> dict[str, str]:
     the FMI 3.0 variables' first scalar and size.
     """
     scalars = model.scalars(defaults)
-    if any(s.type != "Real" for s in scalars):
-        raise ValueError(f"{model.identifier}: the C interface holds Reals only")
+    reals = [s for s in scalars if s.type == "Real"]
+    booleans = scalars[len(reals):]
+    if any(s.type != "Boolean" or s.causality != "input" for s in booleans):
+        raise ValueError(f"{model.identifier}: the C interface holds Reals, then Boolean "
+                         "inputs only")
     P = prefix.upper()
     blocks = {}
     for c in ("parameter", "input", "output"):
-        vrs = [s.vr for s in scalars if s.causality == c]
+        vrs = [s.vr for s in reals if s.causality == c]
         if vrs != list(range(vrs[0], vrs[0] + len(vrs))):
             raise ValueError(f"{model.identifier}: the {c}s are not one block")
         blocks[c] = (vrs[0], len(vrs))
@@ -655,6 +733,9 @@ def c_sources(model: Model, defaults, prefix: str = "ggnav") -> dict[str, str]:
         first, n = blocks[c]
         h.append(f"#define {P}_FIRST_{key[:-1]} {first}")
         h.append(f"#define {P}_N{key} {n}")
+    if booleans:          # Boolean inputs after every Real (FMI 2.0 value references)
+        h.append(f"#define {P}_FIRST_BOOLEAN {booleans[0].vr}")
+        h.append(f"#define {P}_NBOOLEANS {len(booleans)}")
     h += ["", "/* FMI 3.0 value references: one per variable (arrays whole); 0 is time. */",
           "enum {", f"    {P}3_VR_time = 0,"]
     for g in model.groups:
@@ -671,13 +752,14 @@ def c_sources(model: Model, defaults, prefix: str = "ggnav") -> dict[str, str]:
           "   /* first scalar of a variable; -1: time */",
           f"extern const int {prefix}3_size[{P}3_NVARIABLES];",
           f"extern const char *const {prefix}_log_category[{P}_NLOG_CATEGORIES];", "",
+          *([f"extern const int {prefix}_boolean_start[{P}_NBOOLEANS];", ""] if booleans else []),
           "#endif", ""]
     c = [note, f'#include "{prefix}_variables.h"', "",
          f"const char *const {prefix}_scalar_name[{P}_NSCALARS] = {{"]
     c += [f"    {_c_string(s.name)}," for s in scalars]
     c += ["};", "", f"const double {prefix}_start[{P}_FIRST_OUTPUT] = {{"]
     c += [f"    {_c_double(s.start)},{' ' * max(1, 24 - len(_c_double(s.start)))}/* {s.name} */"
-          for s in scalars if s.causality != "output"]
+          for s in reals if s.causality != "output"]
     first = {g.name: next(s.vr for s in scalars if s.group is g) for g in model.groups}
     c += ["};", "", f"const int {prefix}3_first[{P}3_NVARIABLES] = {{-1, "
           + ", ".join(str(first[g.name]) for g in model.groups) + "};",
@@ -685,6 +767,9 @@ def c_sources(model: Model, defaults, prefix: str = "ggnav") -> dict[str, str]:
           + ", ".join(str(len(g.elements)) for g in model.groups) + "};", "",
           f"const char *const {prefix}_log_category[{P}_NLOG_CATEGORIES] = {{"
           + ", ".join(_c_string(n) for n in LOG_CATEGORIES) + "};", ""]
+    if booleans:
+        c += [f"const int {prefix}_boolean_start[{P}_NBOOLEANS] = {{"
+              + ", ".join(str(int(bool(s.start))) for s in booleans) + "};", ""]
     return {f"{prefix}_variables.h": "\n".join(h), f"{prefix}_variables.c": "\n".join(c)}
 
 
