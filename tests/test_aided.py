@@ -245,8 +245,8 @@ def test_the_process_noise_is_the_instruments(flight, monkeypatch):
                            resolution)
     used = []
     discretise = em.discretise
-    monkeypatch.setattr(em, "discretise", lambda F, B, Qu, dt: (used.append(Qu),
-                                                                 discretise(F, B, Qu, dt))[1])
+    monkeypatch.setattr(em, "discretise", lambda F, B, Qu, dt, *c: (used.append(Qu),
+                                                                 discretise(F, B, Qu, dt, *c))[1])
     _run_to(aided, readings, samples, 25)
     D = em.decoding_matrix(aided.nav)
     intensity = psd**2 + resolution**2 * H / 12.0    # [(m/s²)²/Hz]
