@@ -270,6 +270,63 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
                     true_cal, cal_est, cal_sig, f_sum / max(1, -(-n // every)))
 
 
+def with_instrument(scenario, errors):
+    """The aided scenario with the truth's instrument replaced by ``errors`` (an
+    InstrumentErrors, e.g. a preset's alone) and the filter told about it: the reading
+    bias prior the RSS of the scenario filter's bias_sigma, the spec's bias σ, the RMS of
+    the given biases and the nonlinearity's bias under 1 g (K2 g², g = 9.81 m/s²); the
+    white noise and resolution the instrument's (FilterSettings None); and, when the spec
+    has scale factors or misalignments, the calibration block with them as its prior.
+    Not modelled by the filter: flicker (bias instability), bias random walk, the
+    position errors and the sampling (their effect is what the run shows)."""
+    f = scenario.aiding.filter
+    sp = errors.spec
+    k2 = np.asarray(errors.actual("nonlinearity"))
+    bias = math.sqrt(f.bias_sigma**2 + sp.bias**2
+                     + float(np.mean(np.square(errors.bias)))
+                     + float(np.mean(np.square(k2))) * 9.81**4)
+    calibrate = sp.scale_factor > 0 or sp.misalignment > 0
+    fs = dataclasses.replace(f, bias_sigma=bias, noise_psd=None, resolution=None,
+                             calibration=calibrate or f.calibration,
+                             scale_factor_sigma=None if calibrate else f.scale_factor_sigma,
+                             misalignment_sigma=None if calibrate else f.misalignment_sigma)
+    grad = dataclasses.replace(scenario.gradiometer, errors=errors)
+    return dataclasses.replace(scenario, gradiometer=grad,
+                               aiding=dataclasses.replace(scenario.aiding, filter=fs))
+
+
+#: The channels ``errors_at`` reports: local level N, E, D, horizontal; attitude N, E, D.
+AT_CHANNELS = ("r_n", "r_e", "r_d", "r_h", "v_n", "v_e", "v_d", "v_h", "att_n", "att_e", "att_d")
+
+
+def errors_at(r: AidedRun, times) -> dict:
+    """{t: {channel: (error, 1-σ)}} of run r at the recorded times nearest ``times`` [s]
+    (AT_CHANNELS; r_h, v_h: the horizontal norm and √(σ_n² + σ_e²))."""
+    out = {}
+    for t in times:
+        i = int(np.argmin(np.abs(r.t - t)))
+        row = {}
+        for name in ("r", "v", "att"):
+            e, s = r.ned(name)
+            for j, ax in enumerate(_AXES):
+                row[f"{name}_{ax}"] = (float(e[i, j]), float(s[i, j]))
+            if name != "att":
+                row[f"{name}_h"] = (float(np.hypot(e[i, 0], e[i, 1])),
+                                    float(np.hypot(s[i, 0], s[i, 1])))
+        out[float(r.t[i])] = row
+    return out
+
+
+def errors_at_table(r: AidedRun, times) -> str:
+    lines = [f"{'t [s]':>8} " + " ".join(f"{c:>21}" for c in AT_CHANNELS),
+             f"{'':>8} " + " ".join(f"{'error (1-sigma)':>21}" for _ in AT_CHANNELS)]
+    for t, row in errors_at(r, times).items():
+        lines.append(f"{t:8g} " + " ".join(f"{row[c][0]:+10.2e} ({row[c][1]:8.2e})"
+                                           for c in AT_CHANNELS))
+    return "aided errors (m, m/s, rad; navigated minus true) and the filter's 1-sigma:\n" \
+        + "\n".join(lines)
+
+
 # ------------------------------------------------------------------ Monte-Carlo
 
 def _report_progress(seconds: float) -> None:

@@ -3,6 +3,7 @@
 
     ggins consistency SCENARIO [--runs N] [--duration S] [--plot DIR] [--json FILE|-]
                       [--scheduler ADDRESS | --workers N] [--no-progress]
+                      [--instrument NAME] [--at T1,T2]
 
 Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
 with one line, before any run.
@@ -14,7 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-from ggins.analysis.consistency import monte_carlo, plot_run, run, run_to_json, summary
+from ggins.analysis.consistency import (errors_at, errors_at_table, monte_carlo, plot_run, run,
+                                       run_to_json, summary, with_instrument)
 from ggins.cli.common import (EXIT_OK, EXIT_USAGE, UsageError, count, positive_number,
                               unknown_options, writable_file, writable_folder)
 from ggins.master import timegrid
@@ -43,6 +45,11 @@ def _parser() -> argparse.ArgumentParser:
                    "('-': standard output, the table then going to standard error)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it counts "
                    "the simulated seconds of all runs, on standard error)")
+    p.add_argument("--instrument", metavar="NAME", help="the truth's instrument: preset NAME "
+                   "alone (the scenario's own [gradiometer.errors] and [gradiometer.spec] "
+                   "dropped), the filter's instrument model from it (docs/aiding.md)")
+    p.add_argument("--at", metavar="T1,T2", help="with --runs 0: the errors and the "
+                   "filter's 1-sigma at these times [s]")
     return p
 
 
@@ -62,6 +69,16 @@ def main(argv=None) -> int:
         return EXIT_USAGE
 
 
+def _times(text, duration):
+    try:
+        values = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise UsageError(f"--at: expected seconds separated by commas, got {text!r}") from None
+    if not values or not all(0 < v <= duration for v in values):
+        raise UsageError(f"--at {text}: times in (0, {duration:g}] s, the run's duration")
+    return values
+
+
 def _main(args) -> int:
     if args.runs == 1:
         raise UsageError("--runs 1: a Monte-Carlo needs at least 2 runs (--runs 0: the "
@@ -74,6 +91,12 @@ def _main(args) -> int:
                          "(aided_flight has one)")
     if args.duration is not None:
         sc = sc.with_run(duration=args.duration)          # the strict time grid of ggins run
+    if args.instrument:
+        from ggins.cli.instrument import preset_errors
+        sc = with_instrument(sc, preset_errors(args.instrument))
+    at = _times(args.at, sc.duration) if args.at else None
+    if at and args.runs != 0:
+        raise UsageError("--at: with --runs 0 (one run of the scenario)")
     if sc.n_steps > timegrid.MAX_STEPS:
         raise UsageError(f"{sc.n_steps} steps per run, more than {timegrid.MAX_STEPS}: "
                          "a shorter --duration")
@@ -99,6 +122,12 @@ def _main(args) -> int:
         outages = sc.aiding.gnss.outages if sc.aiding.gnss else ()
         tell(summary(r, outages))
         doc = run_to_json(r, sc.name, outages)
+        if at:
+            tell(errors_at_table(r, at))
+            doc["at"] = {f"{t:g}": {c: {"error": e, "sigma": s} for c, (e, s) in row.items()}
+                         for t, row in errors_at(r, at).items()}
+        if args.instrument:
+            doc["instrument"] = args.instrument
         if args.plot:
             title = (f"{sc.name}: one run of {timegrid.text(sc.duration)} s at h = "
                      f"{timegrid.text(sc.step)} s, as written (reading noise seed "
