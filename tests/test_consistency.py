@@ -83,3 +83,38 @@ def test_baro_only_ten_hours():
     assert np.all(np.abs(e[late, :2]) <= 3 * s[late, :2])
     assert np.mean(np.abs(e[late, 2]) <= 3 * s[late, 2]) >= 0.99
     assert np.all(s[-1, :2] > 50.0)                # nothing observes the horizontal
+
+
+def test_the_command_runs_a_preset_and_reports_the_errors_at_given_times(capsys):
+    import json
+
+    from ggins.cli.command import main
+    assert main(["consistency", "aided_flight", "--runs", "0", "--duration", "2",
+                 "--instrument", "navigation", "--at", "1,2", "--json", "-"]) == 0
+    out = capsys.readouterr()
+    doc = json.loads(out.out)
+    assert doc["instrument"] == "navigation" and set(doc["at"]) == {"1", "2"}
+    assert doc["at"]["2"]["r_h"]["sigma"] > 0 and "calibration" in doc   # the spec has k, m
+    assert "aided errors" in out.err
+    assert main(["consistency", "aided_flight", "--runs", "2", "--at", "1"]) == 2
+    assert "--at: with --runs 0" in capsys.readouterr().err
+    assert main(["consistency", "aided_flight", "--runs", "0", "--duration", "2",
+                 "--at", "3"]) == 2
+    assert "times in (0, 2] s" in capsys.readouterr().err
+
+
+def test_a_preset_replaces_the_instrument_and_tunes_the_filter():
+    import math
+
+    from ggins.analysis.consistency import with_instrument
+    from ggins.cli.instrument import preset_errors
+    sc = load("aided_flight")
+    nav = with_instrument(sc, preset_errors("navigation"))
+    e, f = nav.gradiometer.errors, nav.aiding.filter
+    assert e == preset_errors("navigation") and not any(e.bias[0])    # the scenario's biases gone
+    # bias prior: the scenario's 1e-10, the spec's 4e-4 and K2 g² of the 1e-6 nonlinearity
+    k2 = np.sqrt(np.mean(np.square(e.actual("nonlinearity"))))
+    assert f.bias_sigma == pytest.approx(math.sqrt(1e-20 + 4e-4**2 + (k2 * 9.81**2)**2))
+    assert f.calibration and f.noise_psd is None and f.resolution is None
+    paper = with_instrument(sc, preset_errors("paper")).aiding.filter
+    assert not paper.calibration and paper.bias_sigma == pytest.approx(1e-10)
