@@ -188,18 +188,20 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         P0 = initial_covariance(probe, aiding, spec=grad.errors.spec)
         e0 = rng.multivariate_normal(np.zeros(em.N_NAV), P0[:em.N_NAV, :em.N_NAV])
         extra = rng.normal(0.0, aiding.filter.bias_sigma, 18)   # [m/s²], from the prior
-        drawn = {}
-        if aiding.filter.calibration:            # k, m from the filter's prior, not the spec
+        drawn, fs = {}, aiding.filter
+        if fs.calibration:                       # k, m from the filter's prior, not the spec
             sk, sm = calibration_sigmas(aiding, grad.errors.spec)
             drawn = dict(scale_factor=rng.normal(0.0, sk, (6, 3)),
                          misalignment=rng.normal(0.0, sm, (6, 3, 2)),
                          spec=dataclasses.replace(grad.errors.spec, scale_factor=0.0,
                                                   misalignment=0.0))
+            fs = dataclasses.replace(fs, scale_factor_sigma=sk, misalignment_sigma=sm)
         errors = dataclasses.replace(grad.errors, bias=tuple(extra),
                                      seed=grad.errors.seed + 7919 * int(seed), **drawn)
         grad = dataclasses.replace(grad, errors=errors)
         scenario = dataclasses.replace(scenario, gradiometer=grad,
-                                       aiding=dataclasses.replace(aiding, seed=aiding.seed
+                                       aiding=dataclasses.replace(aiding, filter=fs,
+                                                                  seed=aiding.seed
                                                                   + 104729 * int(seed)))
         aiding = scenario.aiding
     truth = scenario.truth(h)
