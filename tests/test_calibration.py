@@ -189,6 +189,8 @@ def test_ten_runs_of_calibrated_flight_are_consistent():
     print(res.table())
     lo, hi = res.band()
     m = res.mean_nees()[1:].mean(axis=0)
+    # measured (4 min 52 s at a load of 17): time-mean NEES̄ 2.87, 2.61, 2.51 in [1.68,
+    # 4.70]; calibration NEES̄ 36.06 in [30.93, 41.45], 94.2 % of its components within 2σ
     assert np.all((m > lo) & (m < hi)), m
     clo, chi = res.band(dof=em.N_CAL)
     assert clo < res.cal_nees.mean() < chi, res.cal_nees
