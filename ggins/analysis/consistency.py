@@ -24,6 +24,8 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import logging
+
 import numpy as np
 
 from ggins.nav import error_model as em
@@ -33,6 +35,7 @@ from ggins.nav.aiding import AidingSensors
 from ggins.nav.navigator import Navigator
 from ggins.physics.rotation import quat_multiply
 
+_LOG = logging.getLogger(__name__)
 #: NEES blocks: name -> slice of the filter state.
 BLOCKS = {"position": em.DR, "velocity": em.DV, "attitude": em.PHI}
 #: Local-level channels of the plots and tables: (name, unit, filter slice).
@@ -256,16 +259,20 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     free_out, free_cost = None, None
     if free:
         fnav = Navigator(grad.L, scenario.omega_e, *start)
-        free_out = np.empty((m, 19))
+        free_out = np.full((m, 19), np.nan)      # NaN after the free navigator gives out
         free_out[0] = fnav.outputs()
         t0 = time.perf_counter()
-        for k in range(n):
-            fnav.step(stream.at(k)[0].tolist(), h)
-            if (k + 1) % every == 0:
-                free_out[(k + 1) // every] = fnav.outputs()
-            if progress is not None and (k + 1) % _PROGRESS_EVERY == 0:
-                progress(_PROGRESS_EVERY * h / 2)
-        free_cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
+        k = 0
+        try:
+            for k in range(n):
+                fnav.step(stream.at(k)[0].tolist(), h)
+                if (k + 1) % every == 0:
+                    free_out[(k + 1) // every] = fnav.outputs()
+                if progress is not None and (k + 1) % _PROGRESS_EVERY == 0:
+                    progress(_PROGRESS_EVERY * h / 2)
+        except ValueError as exc:                # its errors grew beyond any physical range
+            (log or _LOG.warning)(f"free-inertial navigator stopped at t = {k * h:g} s: {exc}")
+        free_cost = (time.perf_counter() - t0) / max(k + 1, 1) * 1e6
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
                     out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost,
@@ -691,7 +698,7 @@ def summary(r: AidedRun, outages=()) -> str:
                     cells.append(f"5-10 min after it {np.abs(e[after, j]).max():.3e}")
             cells.append(f"end {e[-1, j]:+.3e} (σ {s[-1, j]:.3e})")
             if f is not None:
-                cells.append(f"free-inertial peak {np.abs(f[:, j]).max():.3e}")
+                cells.append(f"free-inertial peak {np.nanmax(np.abs(f[:, j])):.3e}")
             lines.append(", ".join(cells))
     ratio = np.abs(r.error[:, em.N_NAV:]) / np.sqrt(np.maximum(
         np.einsum("tii->ti", r.P[:, em.N_NAV:, em.N_NAV:]), 1e-300))
