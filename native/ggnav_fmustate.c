@@ -15,6 +15,7 @@
  */
 #include "ggnav_fmu.h"
 #include "ggnav_build.h"
+#include "ggfmu_blob.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -22,9 +23,6 @@
 #include <string.h>
 
 #define SNAPSHOT_TAG 0x47474e53u       /* marks a live snapshot of this library */
-#define FORMAT_VERSION 2u
-#define DIGEST_SIZE 32u                /* SHA-256 */
-#define BYTE_ORDER_MARK 0x01020304u
 #define NS GGNAV_STATE_SIZE
 #define ND GGNAV_DECODED_SIZE
 #define ORDER GGNAV_ORDER
@@ -43,72 +41,10 @@ struct gg_snapshot {
 /* The fields, in order (docs/fmu_state.md, "Native GGNavigator"). */
 enum { F_MODE, F_T0, F_PARAMETERS, F_INPUTS, F_K, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT,
        F_U, NFIELDS };
-static const struct { const char *name; char type; } FIELDS[NFIELDS] = {
+static const ggfmu_field FIELDS[NFIELDS] = {
     {"mode", 's'}, {"t0", 'f'}, {"parameters", 'f'}, {"inputs", 'f'}, {"k", 'i'}, {"h", 'f'},
     {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'}, {"start", 'f'}, {"report", 'f'}, {"u", 'f'}};
 static const int SERIALIZABLE = GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING | GG_TERMINATED;
-
-/* ------------------------------------------------------------------ SHA-256 */
-
-/* SHA-256 (FIPS 180-4) of n bytes into digest: the blob's integrity check. A compact
- * byte-at-a-time form; a state is a few kB. */
-static uint32_t rotr(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
-
-static void sha256_block(uint32_t h[8], const unsigned char *p)
-{
-    static const uint32_t K[64] = {
-        0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4,
-        0xab1c5ed5, 0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe,
-        0x9bdc06a7, 0xc19bf174, 0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f,
-        0x4a7484aa, 0x5cb0a9dc, 0x76f988da, 0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7,
-        0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967, 0x27b70a85, 0x2e1b2138, 0x4d2c6dfc,
-        0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85, 0xa2bfe8a1, 0xa81a664b,
-        0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070, 0x19a4c116,
-        0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
-        0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7,
-        0xc67178f2};
-    uint32_t w[64], a[8], t1, t2;
-    int i;
-    for (i = 0; i < 16; i++)
-        w[i] = (uint32_t)p[4 * i] << 24 | (uint32_t)p[4 * i + 1] << 16
-               | (uint32_t)p[4 * i + 2] << 8 | (uint32_t)p[4 * i + 3];
-    for (i = 16; i < 64; i++)
-        w[i] = w[i - 16] + (rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3))
-               + w[i - 7] + (rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10));
-    memcpy(a, h, sizeof a);
-    for (i = 0; i < 64; i++) {
-        t1 = a[7] + (rotr(a[4], 6) ^ rotr(a[4], 11) ^ rotr(a[4], 25))
-             + ((a[4] & a[5]) ^ (~a[4] & a[6])) + K[i] + w[i];
-        t2 = (rotr(a[0], 2) ^ rotr(a[0], 13) ^ rotr(a[0], 22))
-             + ((a[0] & a[1]) ^ (a[0] & a[2]) ^ (a[1] & a[2]));
-        memmove(a + 1, a, 7 * sizeof a[0]);
-        a[4] += t1;
-        a[0] = t1 + t2;
-    }
-    for (i = 0; i < 8; i++)
-        h[i] += a[i];
-}
-
-static void sha256(const unsigned char *data, size_t n, unsigned char digest[DIGEST_SIZE])
-{
-    uint32_t h[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a, 0x510e527f, 0x9b05688c,
-                     0x1f83d9ab, 0x5be0cd19};
-    unsigned char last[128] = {0};
-    const size_t full = n / 64, rest = n % 64, tail = rest < 56 ? 64 : 128;
-    const unsigned long long bits = (unsigned long long)n * 8u;
-    size_t i;
-    for (i = 0; i < full; i++)
-        sha256_block(h, data + 64 * i);
-    if (rest)
-        memcpy(last, data + 64 * full, rest);
-    last[rest] = 0x80;
-    for (i = 0; i < 8; i++)
-        last[tail - 1 - i] = (unsigned char)(bits >> (8 * i));
-    for (i = 0; i < tail; i += 64)
-        sha256_block(h, last + i);
-    for (i = 0; i < 32; i++)
-        digest[i] = (unsigned char)(h[i / 4] >> (24 - 8 * (i % 4)));
-}
 
 /* --------------------------------------------------------------- snapshots */
 
@@ -223,74 +159,32 @@ gg_status gg_free_state(gg_instance *g, const char *fn, gg_snapshot **state)
 
 /* ------------------------------------------------------------------ writer */
 
-typedef struct {
-    unsigned char *p;                         /* NULL: only count */
-    size_t pos;
-} writer;
-
-static void put(writer *w, const void *data, size_t n)
-{
-    if (w->p)
-        memcpy(w->p + w->pos, data, n);
-    w->pos += n;
-}
-
-static void put_u32(writer *w, uint32_t v) { put(w, &v, sizeof v); }
-
-static void put_text16(writer *w, const char *text)
-{
-    uint16_t n = (uint16_t)strlen(text);
-    put(w, &n, sizeof n);
-    put(w, text, n);
-}
-
-static void put_field(writer *w, int field, uint32_t count, const void *data)
-{
-    unsigned char name_len = (unsigned char)strlen(FIELDS[field].name);
-    char type = FIELDS[field].type;
-    put(w, &name_len, 1);
-    put(w, FIELDS[field].name, name_len);
-    put(w, &type, 1);
-    put_u32(w, count);
-    put(w, data, type == 's' ? count : 8u * count);
-}
-
-static void write_state(writer *w, const gg_snapshot *s)
+static void write_state(ggfmu_writer *w, const gg_snapshot *s)
 {
     const ggnav_state *nav = &s->nav;
     const long long k = nav->k;
     const char *mode = gg_mode_name(s->mode);
     const int multistep = k >= ORDER;
-    put(w, "GGINSFMU", 8);
-    put_u32(w, FORMAT_VERSION);
-    put_u32(w, BYTE_ORDER_MARK);
-    put_text16(w, GGNAV_MODEL_IDENTIFIER);
-    put_text16(w, GGNAV_BUILD_ID);
-    put_u32(w, NFIELDS);
-    put_field(w, F_MODE, (uint32_t)strlen(mode), mode);
-    put_field(w, F_T0, 1, &s->t0);
-    put_field(w, F_PARAMETERS, GGNAV_NPARAMETERS, s->par);
-    put_field(w, F_INPUTS, GGNAV_NINPUTS, s->in);
-    put_field(w, F_K, 1, &k);
-    put_field(w, F_H, k >= 1, &nav->h);
-    put_field(w, F_X, multistep ? NS : 0, nav->x);
-    put_field(w, F_LO, multistep ? NS : 0, nav->lo);
-    put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
-    put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
-    put_field(w, F_REPORT, NS, nav->report);
-    put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
-    {
-        unsigned char digest[DIGEST_SIZE] = {0};
-        if (w->p)
-            sha256(w->p, w->pos, digest);
-        put(w, digest, DIGEST_SIZE);          /* of every byte before it */
-    }
+    ggfmu_put_header(w, GGNAV_MODEL_IDENTIFIER, GGNAV_BUILD_ID, NFIELDS);
+    ggfmu_put_field(w, F_MODE, (uint32_t)strlen(mode), mode);
+    ggfmu_put_field(w, F_T0, 1, &s->t0);
+    ggfmu_put_field(w, F_PARAMETERS, GGNAV_NPARAMETERS, s->par);
+    ggfmu_put_field(w, F_INPUTS, GGNAV_NINPUTS, s->in);
+    ggfmu_put_field(w, F_K, 1, &k);
+    ggfmu_put_field(w, F_H, k >= 1, &nav->h);
+    ggfmu_put_field(w, F_X, multistep ? NS : 0, nav->x);
+    ggfmu_put_field(w, F_LO, multistep ? NS : 0, nav->lo);
+    ggfmu_put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
+    ggfmu_put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
+    ggfmu_put_field(w, F_REPORT, NS, nav->report);
+    ggfmu_put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
+    ggfmu_put_digest(w);                      /* of every byte before it */
 }
 
 gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *state,
                              size_t *size)
 {
-    writer w = {NULL, 0};
+    ggfmu_writer w = {NULL, 0, FIELDS};
     if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
         return GG_ERROR;
     if (!size)
@@ -303,7 +197,7 @@ gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *
 gg_status gg_serialize(gg_instance *g, const char *fn, const gg_snapshot *state,
                        unsigned char *bytes, size_t size)
 {
-    writer w = {NULL, 0};
+    ggfmu_writer w = {NULL, 0, FIELDS};
     if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
         return GG_ERROR;
     write_state(&w, state);
@@ -321,137 +215,17 @@ gg_status gg_serialize(gg_instance *g, const char *fn, const gg_snapshot *state,
 
 /* ------------------------------------------------------------------ reader */
 
-typedef struct {
-    const unsigned char *p;
-    size_t size, pos;
-    char why[512];                            /* the first problem found */
-} reader;
-
-static int fail(reader *r, const char *format, const char *arg)
-{
-    if (!r->why[0])
-        snprintf(r->why, sizeof r->why, format, arg);
-    return 0;
-}
-
-static int take(reader *r, void *dst, size_t n, const char *what)
-{
-    if (n > r->size - r->pos)
-        return fail(r, "truncated in %s", what);
-    memcpy(dst, r->p + r->pos, n);
-    r->pos += n;
-    return 1;
-}
-
-static int expect_text16(reader *r, const char *want, const char *what, int is_model)
-{
-    uint16_t n;
-    char got[80];
-    if (!take(r, &n, sizeof n, what))
-        return 0;
-    if (n > r->size - r->pos)
-        return fail(r, "truncated in %s", what);
-    if (n != strlen(want) || memcmp(r->p + r->pos, want, n) != 0) {
-        size_t shown = n < sizeof got - 1 ? n : sizeof got - 1;
-        size_t i;
-        for (i = 0; i < shown; i++) {
-            unsigned char c = r->p[r->pos + i];
-            got[i] = c >= 32 && c < 127 ? (char)c : '?';
-        }
-        got[shown] = '\0';
-        if (is_model)
-            return fail(r, "it is a state of model \"%s\", not " GGNAV_MODEL_IDENTIFIER, got);
-        return fail(r, "it is a state of build \"%s\" of " GGNAV_MODEL_IDENTIFIER
-                    "; this FMU is build " GGNAV_BUILD_ID, got);
-    }
-    r->pos += n;
-    return 1;
-}
-
-/* One field: its name and type must be the schema's; returns its data and count. */
-static int read_field(reader *r, int field, uint32_t *count, const unsigned char **data)
-{
-    const char *name = FIELDS[field].name;
-    unsigned char name_len;
-    char type;
-    size_t bytes;
-    if (!take(r, &name_len, 1, name))
-        return 0;
-    if (name_len != strlen(name) || name_len > r->size - r->pos
-        || memcmp(r->p + r->pos, name, name_len) != 0)
-        return fail(r, "expected the field \"%s\" here", name);
-    r->pos += name_len;
-    if (!take(r, &type, 1, name) || !take(r, count, sizeof *count, name))
-        return 0;
-    if (type != FIELDS[field].type)
-        return fail(r, "the field \"%s\" has the wrong type", name);
-    bytes = type == 's' ? *count : 8u * (size_t)*count;
-    if ((type != 's' && *count > (r->size - r->pos) / 8u) || bytes > r->size - r->pos)
-        return fail(r, "truncated, or the field \"%s\" declares more data than follows", name);
-    *data = r->p + r->pos;
-    r->pos += bytes;
-    return 1;
-}
-
-/* Copy n doubles of a field that must hold exactly n, all finite if asked. */
-static int get_doubles(reader *r, int field, uint32_t count, const unsigned char *data,
-                       double *dst, uint32_t n, int finite)
-{
-    uint32_t i;
-    if (count != n)
-        return fail(r, "the field \"%s\" has the wrong number of values", FIELDS[field].name);
-    if (n)
-        memcpy(dst, data, 8u * (size_t)n);
-    for (i = 0; finite && i < n; i++)
-        if (!isfinite(dst[i]))
-            return fail(r, "the field \"%s\" holds a non-finite number", FIELDS[field].name);
-    return 1;
-}
-
-static int read_state(reader *r, gg_snapshot *s)
+static int read_state(ggfmu_reader *r, gg_snapshot *s)
 {
     static const int MODES[] = {GG_INSTANTIATED, GG_INITIALISING, GG_STEPPING, GG_TERMINATED};
-    uint32_t u, count[NFIELDS], i;
+    uint32_t count[NFIELDS], i;
     const unsigned char *data[NFIELDS];
     ggnav_state *nav = &s->nav;
-    char magic[8], why[256], num[16];
+    char why[256];
     long long k;
-    int f, m, running, multistep;
-    unsigned char digest[DIGEST_SIZE];
-    /* Integrity first: the digest of everything before it. It catches accidental
-     * corruption, not forgery (anyone can recompute it): the checks below do that. */
-    if (r->size < DIGEST_SIZE)
-        return fail(r, "%s", "truncated: shorter than its SHA-256 checksum");
-    r->size -= DIGEST_SIZE;
-    sha256(r->p, r->size, digest);
-    if (memcmp(digest, r->p + r->size, DIGEST_SIZE) != 0)
-        return fail(r, "%s", "its SHA-256 checksum does not match: corrupted, truncated or "
-                    "edited");
-    if (!take(r, magic, 8, "the magic") || memcmp(magic, "GGINSFMU", 8) != 0)
-        return fail(r, "%s", "not a ggins FMU state (no GGINSFMU magic)");
-    if (!take(r, &u, 4, "the version"))
+    int m, running, multistep;
+    if (!ggfmu_read(r, NFIELDS, count, data))      /* the digest, the header, the schema */
         return 0;
-    if (u != FORMAT_VERSION) {
-        snprintf(num, sizeof num, "%lu", (unsigned long)u);
-        return fail(r, "format version %s; this FMU reads version 2", num);
-    }
-    if (!take(r, &u, 4, "the byte-order mark"))
-        return 0;
-    if (u != BYTE_ORDER_MARK)
-        return fail(r, "%s", u == 0x04030201u ? "written on a machine of the other byte order"
-                                              : "corrupt byte-order mark");
-    if (!expect_text16(r, GGNAV_MODEL_IDENTIFIER, "the model", 1)
-        || !expect_text16(r, GGNAV_BUILD_ID, "the build", 0))
-        return 0;
-    if (!take(r, &u, 4, "the field count"))
-        return 0;
-    if (u != NFIELDS)
-        return fail(r, "%s", "the wrong number of fields");
-    for (f = 0; f < NFIELDS; f++)
-        if (!read_field(r, f, &count[f], &data[f]))
-            return 0;
-    if (r->pos != r->size)
-        return fail(r, "%s", "bytes follow the last field");
 
     s->mode = 0;
     for (m = 0; m < 4; m++) {
@@ -460,18 +234,18 @@ static int read_state(reader *r, gg_snapshot *s)
             s->mode = MODES[m];
     }
     if (!s->mode)
-        return fail(r, "%s", "unknown mode");
+        return ggfmu_fail(r, "%s", "unknown mode");
     running = (s->mode & (GG_STEPPING | GG_TERMINATED)) != 0;
-    if (!get_doubles(r, F_T0, count[F_T0], data[F_T0], &s->t0, 1, 1)
-        || !get_doubles(r, F_PARAMETERS, count[F_PARAMETERS], data[F_PARAMETERS], s->par,
+    if (!ggfmu_get_doubles(r, F_T0, count[F_T0], data[F_T0], &s->t0, 1, 1)
+        || !ggfmu_get_doubles(r, F_PARAMETERS, count[F_PARAMETERS], data[F_PARAMETERS], s->par,
                         GGNAV_NPARAMETERS, running)
-        || !get_doubles(r, F_INPUTS, count[F_INPUTS], data[F_INPUTS], s->in, GGNAV_NINPUTS, 0))
+        || !ggfmu_get_doubles(r, F_INPUTS, count[F_INPUTS], data[F_INPUTS], s->in, GGNAV_NINPUTS, 0))
         return 0;
     if (count[F_K] != 1)
-        return fail(r, "%s", "the field \"k\" must hold one value");
+        return ggfmu_fail(r, "%s", "the field \"k\" must hold one value");
     memcpy(&k, data[F_K], 8);
     if (k < 0 || (!running && k != 0) || k > (1LL << 53))
-        return fail(r, "%s", "the sample count k is out of range for the mode");
+        return ggfmu_fail(r, "%s", "the sample count k is out of range for the mode");
     multistep = k >= ORDER;
     memset(nav, 0, sizeof *nav);
     if (running) {
@@ -482,39 +256,39 @@ static int read_state(reader *r, gg_snapshot *s)
                        &s->par[GGNAV_VR_g0_x - GGNAV_FIRST_PARAMETER],
                        &s->par[GGNAV_VR_w0_x - GGNAV_FIRST_PARAMETER],
                        &s->par[GGNAV_VR_q0_w - GGNAV_FIRST_PARAMETER], why, sizeof why) != 0)
-            return fail(r, "its parameters are invalid: %s", why);
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
         if (gg_parameter_problem(s->par, why, sizeof why) != 0)
-            return fail(r, "its parameters are invalid: %s", why);
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
     }
     nav->k = k;
-    if (!get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
-        || !get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
-        || !get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
-        || !get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
+    if (!ggfmu_get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
+        || !ggfmu_get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
                         multistep ? ORDER * NS : 0, 1)
-        || !get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
+        || !ggfmu_get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
                         multistep ? 0 : (uint32_t)(k * ND), 1)
-        || !get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
-        || !get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
+        || !ggfmu_get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
+        || !ggfmu_get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
         return 0;
     if (k >= 1 && !(nav->h > 0.0))
-        return fail(r, "%s", "the step h must be positive");
+        return ggfmu_fail(r, "%s", "the step h must be positive");
     if (running) {
         double out[GGNAV_NOUTPUTS];
         if (!ggnav_consistent(nav))
-            return fail(r, "%s", "its report is not what its own samples, committed state "
+            return ggfmu_fail(r, "%s", "its report is not what its own samples, committed state "
                         "and history give");
         if (!isfinite(s->t0 + ggnav_time(nav)))
-            return fail(r, "%s", "its time is not finite");
+            return ggfmu_fail(r, "%s", "its time is not finite");
         ggnav_outputs(nav, out);
         for (i = 0; i < GGNAV_NOUTPUTS; i++)
             if (!isfinite(out[i]))
-                return fail(r, "its outputs are not finite (%s)",
+                return ggfmu_fail(r, "its outputs are not finite (%s)",
                             ggnav_scalar_name[GGNAV_FIRST_OUTPUT + i]);
     } else {
         for (i = 0; i < NS; i++)              /* before initialization there is no navigator */
             if (nav->report[i] != 0.0)
-                return fail(r, "%s", "a navigator report in a state before initialization");
+                return ggfmu_fail(r, "%s", "a navigator report in a state before initialization");
         memset(nav, 0, sizeof *nav);
     }
     return 1;
@@ -523,7 +297,7 @@ static int read_state(reader *r, gg_snapshot *s)
 gg_status gg_deserialize(gg_instance *g, const char *fn, const unsigned char *bytes, size_t size,
                          gg_snapshot **state)
 {
-    reader r;
+    ggfmu_reader r;
     gg_snapshot s;
     if (!gg_allowed(g, fn, GG_ANY_STATE))
         return GG_ERROR;
@@ -534,6 +308,9 @@ gg_status gg_deserialize(gg_instance *g, const char *fn, const unsigned char *by
     memset(&r, 0, sizeof r);
     r.p = bytes;
     r.size = size;
+    r.fields = FIELDS;
+    r.model = GGNAV_MODEL_IDENTIFIER;
+    r.build = GGNAV_BUILD_ID;
     memset(&s, 0, sizeof s);
     if (!read_state(&r, &s)) {
         gg_log(g, GG_ERROR, "%s: the serialized FMU state is refused (%lu bytes): %s; nothing "

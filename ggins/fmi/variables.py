@@ -79,9 +79,9 @@ class Group:
 
     ``elements``: the FMI 2.0 names, row-major; ``descriptions``: theirs, one each;
     ``description``: the FMI 3.0 variable's; ``shape``: its dimensions (() for a
-    scalar); ``start``: one value for every element, None (no start: outputs), or
-    FROM_BUILD (each element's start comes from the build's defaults, by FMI 2.0
-    name); ``summary``: the README's one-line meaning.
+    scalar); ``start``: one value for every element, a tuple of one value per element,
+    None (no start: outputs), or FROM_BUILD (each element's start comes from the
+    build's defaults, by FMI 2.0 name); ``summary``: the README's one-line meaning.
     """
 
     name: str
@@ -103,6 +103,8 @@ class Group:
                 raise ValueError(f"{self.name}: its start values come from the build "
                                  "(pass the defaults)")
             return [defaults[n] for n in self.elements]
+        if isinstance(self.start, tuple):
+            return list(self.start)
         return [self.start] * len(self.elements)
 
 
@@ -393,33 +395,72 @@ AIDED = Model(
     ))
 
 
+#: GGSensor's FMI 3.0 names that differ from the FMI 2.0 ones: "a" is the readings.
+_SENSOR_FMI3_NAMES = {"a": "zonal_radius"}
+
+
+def _sensor_parameters():
+    """GGSensor's parameters in ggins.physics.sensor.PARAMETERS order: scalars, and each
+    per-accelerometer term one array (rows: triads 1-6, columns: axes x, y, z; then the
+    term's own axis) in FMI 3.0, its elements the FMI 2.0 scalars."""
+    from ggins.physics import instrument, sensor
+    shapes = {"bias": (6, 3), **{t.name: (6, 3) + t.tail for t in instrument.TERMS[1:]}}
+    whats = {"bias": "bias", **{t.name: t.what for t in instrument.TERMS[1:]}}
+    params, out, i = sensor.PARAMETERS, [], 0
+    while i < len(params):
+        p = params[i]
+        term = next((t for t in shapes if p.name.startswith(t) and p.name[len(t):][:1].isdigit()),
+                    None)
+        if term is None:
+            name = _SENSOR_FMI3_NAMES.get(p.name, p.name)
+            g = _scalar(p.name, _P, _FIX, p.unit, p.description, p.description.split(" [")[0],
+                        p.default)
+            out.append(dataclasses.replace(g, name=name))
+            i += 1
+            continue
+        shape = shapes[term]
+        block = params[i:i + math.prod(shape)]
+        axes = "; then the " + ("angle towards the next axis and the one after"
+                                if term == "misalignment" else "offset's body x, y, z") \
+            if len(shape) == 3 else ""
+        out.append(Group(term, "Real", _P, _FIX, p.unit, tuple(q.name for q in block),
+                         tuple(q.description for q in block),
+                         f"{whats[term]} of each accelerometer [{p.unit}] (rows: triads 1-6, "
+                         f"columns: the axis x, y, z it measures{axes})",
+                         f"{whats[term]} of each accelerometer", shape,
+                         tuple(q.default for q in block)))
+        i += len(block)
+    return out
+
+
 def _sensor_model() -> Model:
     """GGSensor's table: ggins.physics.sensor's parameters, kinematic inputs, readings and
-    gravity outputs; then the Integer seed and the String earth."""
+    gravity outputs; then the Integer seed and the String earth. In FMI 3.0 the
+    per-accelerometer terms, the kinematic inputs and gravity are arrays."""
     from ggins.physics import earth, sensor
-    whats = {p: (unit, what) for p, unit, what in sensor.KINEMATIC_GROUPS}
     # Input starts: at rest on the equator at Greenwich, body axes along ECEF (so the
     # absolute rate is the Earth rate about z).
     at_rest = {"r_x": earth.WGS84_A, "q_w": 1.0, "w_z": earth.OMEGA_E}
     reading = TRUTH.group("a")
+    inputs = []
+    for prefix, unit, what in sensor.KINEMATIC_GROUPS:
+        n = 4 if prefix == "q" else 3
+        g = _vector(prefix, n, _IN, _CONT, unit, f"{what}, component {{a}} [{unit}]; the value "
+                    "at the current time", what)
+        inputs.append(dataclasses.replace(g, start=tuple(at_rest.get(e, 0.0)
+                                                         for e in g.elements)))
     return Model(
         "GGSensor",
         "Canonical gravity gradiometer for the gyro-free INS: a vehicle's kinematic state "
         "in, the 18 accelerometer readings (Tsai 1998, eq. 6) out",
         (
-            *(_scalar(p.name, _P, _FIX, p.unit, p.description, p.description.split(" [")[0],
-                      p.default) for p in sensor.PARAMETERS),
-            *(_scalar(n, _IN, _CONT, whats[n.split("_")[0]][0],
-                      f"{whats[n.split('_')[0]][1]}, component {n[-1]} "
-                      f"[{whats[n.split('_')[0]][0]}]; the value at the current time",
-                      f"{whats[n.split('_')[0]][1]}", at_rest.get(n, 0.0))
-              for n in sensor.KINEMATIC_NAMES),
+            *_sensor_parameters(),
+            *inputs,
             dataclasses.replace(reading, descriptions=tuple(
                 d + " of the inputs set now, at the current time"
                 for d in reading.descriptions), summary="the readings of the inputs set now"),
-            *(_scalar(n, _OUT, _CONT, "m/s2", "gravity (gravitation + centrifugal) at O by "
-                      f"the sensor's field, ECEF {n[-1]} [m/s2]", "gravity at O, ECEF")
-              for n in sensor.GRAVITY_NAMES),
+            _vector("g", 3, _OUT, _CONT, "m/s2", "gravity (gravitation + centrifugal) at O by "
+                    "the sensor's field, ECEF {a} [m/s2]", "gravity at O, ECEF"),
             _scalar("seed", _P, _FIX, None, "noise seed, >= 0", "noise seed", 0, "Integer"),
             _scalar("earth", _P, _FIX, None, "Earth model: ZonalEarth (mu, a, J2-J4, WGS-84 "
                     "ellipsoid) or PointMass (mu, radius, sphere)", "the Earth model",
