@@ -209,7 +209,7 @@ static int get_int(ggfmu_reader *r, int field, uint32_t count, const unsigned ch
     return 1;
 }
 
-static int read_state(ggfmu_reader *r, gs_values *v, ggs_sensor *scratch)
+static int read_state(ggfmu_reader *r, gs_values *v, const gs_host *host)
 {
     static const int MODES[] = {GS_INSTANTIATED, GS_INITIALISING, GS_STEPPING, GS_TERMINATED};
     uint32_t count[NFIELDS];
@@ -247,10 +247,18 @@ static int read_state(ggfmu_reader *r, gs_values *v, ggs_sensor *scratch)
     if (k < 0 || (!running && k != 0) || k >= (1LL << 53))
         return ggfmu_fail(r, "%s", "the sample index k is out of range for the mode");
     v->k = k;
-    if (running) {
-        if (gs_build(v, scratch, why, sizeof why) != 0)
+    if (running) {                   /* the sensor it must build, in scratch memory */
+        ggs_sensor *scratch = host->alloc(1, sizeof *scratch);
+        int built;
+        double dt;
+        if (!scratch)
+            return ggfmu_fail(r, "%s", "out of memory");
+        built = gs_build(v, scratch, why, sizeof why) == 0;
+        dt = scratch->dt;
+        host->release(scratch);
+        if (!built)
             return ggfmu_fail(r, "its parameters do not build a sensor (%s)", why);
-        if (!isfinite(v->t0 + (double)k * scratch->dt))
+        if (!isfinite(v->t0 + (double)k * dt))
             return ggfmu_fail(r, "%s", "its time is not finite");
     }
     return 1;
@@ -261,8 +269,6 @@ gs_status gs_deserialize(gs_instance *g, const char *fn, const unsigned char *by
 {
     ggfmu_reader r;
     gs_values v;
-    ggs_sensor *scratch;
-    int ok;
     if (!gs_allowed(g, fn, GS_ANY_STATE))
         return GS_ERROR;
     if (!state || (size > 0 && !bytes))
@@ -276,12 +282,7 @@ gs_status gs_deserialize(gs_instance *g, const char *fn, const unsigned char *by
     r.model = GGSENSOR_MODEL_IDENTIFIER;
     r.build = GGSENSOR_BUILD_ID;
     memset(&v, 0, sizeof v);
-    scratch = g->host.alloc(1, sizeof *scratch);     /* the sensor a blob must build */
-    if (!scratch)
-        return gs_unsupported(g, fn, "out of memory");
-    ok = read_state(&r, &v, scratch);
-    g->host.release(scratch);
-    if (!ok) {
+    if (!read_state(&r, &v, &g->host)) {
         gs_log(g, GS_ERROR, "%s: the serialized FMU state is refused (%lu bytes): %s; nothing "
                "was changed", fn, (unsigned long)size, r.why);
         return GS_ERROR;

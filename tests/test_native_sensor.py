@@ -207,3 +207,173 @@ def test_unusable_inputs_are_refused_with_the_pythons_message(core):
         with pytest.raises(sn.InputError) as got:
             c.sample(0.0, bad)
         assert str(got.value) == str(want.value)
+
+
+# ------------------------------------------------------------------ the FMUs
+SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+            "-fno-omit-frame-pointer", "-g")
+BARE_ENV = {"PATH": "/usr/bin:/bin", "LC_ALL": "C"}
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    """{2: FMU path, 3: FMU path}: the native GGSensor FMUs, built here."""
+    from ggins.build import native
+    from ggins.build.fmus import navigator_defaults
+    out = tmp_path_factory.mktemp("native_sensor")
+    return {fmi: native.build_native_fmu(fmi, out, navigator_defaults(), model="GGSensor")
+            for fmi in (2, 3)}
+
+
+@pytest.fixture(scope="module")
+def bare_host(fmus, tmp_path_factory):
+    """compile(sanitize) -> (bare_host_sensor executable, extracted FMI 2.0 FMU whose
+    library has the same flags)."""
+    import shutil
+    import zipfile
+    from ggins.build import cc, native
+    root = tmp_path_factory.mktemp("bare_host_sensor")
+    made = {}
+
+    def build(sanitize=False):
+        if sanitize not in made:
+            fmu = root / f"fmu_{sanitize}"
+            with zipfile.ZipFile(fmus[2]) as z:
+                z.extractall(fmu)
+            flags = SANITIZE if sanitize else ()
+            if sanitize:
+                src = fmu / "sources"
+                cc.compile_shared([src / u for u in native.compilation_units(2, "GGSensor")],
+                                  fmu / native.binary_path(2, None, "GGSensor"),
+                                  include_dirs=[src], extra_flags=(*native.EXTRA_FLAGS, *flags))
+            exe = cc.compile_program([ROOT / "tests" / "bare_host_sensor.c"],
+                                     root / f"bare_host_sensor_{sanitize}",
+                                     include_dirs=[fmu / "sources", ROOT / "tests"],
+                                     extra_flags=(*flags, "-ldl"))
+            made[sanitize] = (exe, fmu)
+        return made[sanitize]
+    yield build
+    shutil.rmtree(root, ignore_errors=True)
+
+
+def run_host(exe, fmu, *args, timeout=900):
+    done = subprocess.run([str(exe), str(fmu), *map(str, args)], env=BARE_ENV,
+                          capture_output=True, text=True, timeout=timeout)
+    assert done.returncode == 0 and "bare_host_sensor: ok" in done.stdout, \
+        done.stdout[-2000:] + done.stderr[-4000:]
+    return done.stdout
+
+
+def test_model_descriptions_hold_the_python_sensors_variables(fmus):
+    """FMI 2.0: every scalar of the Python GGSensor under its name and value reference
+    (seed and earth after the Reals); FMI 3.0: the same as arrays."""
+    from fmpy import read_model_description
+    from ggins.fmi.variables import SENSOR
+    md2 = read_model_description(str(fmus[2]))
+    got = [(v.name, v.valueReference, v.causality, v.type) for v in md2.modelVariables]
+    types = {"Real": "Real", "Integer": "Integer", "String": "String"}
+    want = [(s.name, s.vr, s.causality, types[s.type]) for s in SENSOR.scalars(sn.DEFAULTS)]
+    assert got == want
+    md3 = read_model_description(str(fmus[3]))
+    v3 = {v.name: v for v in md3.modelVariables}
+    assert [d.start for d in v3["a"].dimensions] == ["6", "3"] or \
+        [int(d.start) for d in v3["a"].dimensions] == [6, 3]
+    for name, n in (("r", 3), ("q", 4), ("g", 3), ("bias", 18), ("position", 54)):
+        size = math.prod(int(d.start) for d in v3[name].dimensions)
+        assert size == n, name
+    assert v3["zonal_radius"].causality == "parameter"        # FMI 2.0's "a"
+    assert v3["seed"].type == "Int64" and v3["earth"].type == "String"
+
+
+def _drive(fmu_path, fmi, p, earth, seed, rows, t, dt):
+    """The readings (n, 18) of a native FMU driven through fmpy by the rows of inputs."""
+    import shutil
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+    from ggins import INPUT_NAMES
+    from ggins.fmi.variables import SENSOR
+    md = read_model_description(str(fmu_path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    where = extract(str(fmu_path))
+    cls = FMU2Slave if fmi == 2 else FMU3Slave
+    f = cls(guid=md.guid, unzipDirectory=where, modelIdentifier="GGSensor", instanceName="s")
+    out = []
+    try:
+        f.instantiate()
+        if fmi == 2:
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+            f.setReal([vr[k] for k in p], list(p.values()))
+            f.setInteger([vr["seed"]], [seed])
+            f.setString([vr["earth"]], [earth])
+        else:
+            f.enterInitializationMode(startTime=0.0)
+            for g in SENSOR.groups:
+                if g.causality == "parameter" and g.type == "Real":
+                    f.setFloat64([vr[g.name]], [p[e] for e in g.elements])
+            f.setInt64([vr["seed"]], [seed])
+            f.setString([vr["earth"]], [earth])
+        f.exitInitializationMode()
+        for k, u in enumerate(rows):
+            if fmi == 2:
+                f.setReal([vr[n] for n in sn.KINEMATIC_NAMES], list(u))
+                out.append(f.getReal([vr[n] for n in INPUT_NAMES]))
+            else:
+                for name, sl in (("r", slice(0, 3)), ("v", slice(3, 6)), ("acc", slice(6, 9)),
+                                 ("q", slice(9, 13)), ("w", slice(13, 16)),
+                                 ("dw", slice(16, 19))):
+                    f.setFloat64([vr[name]], list(u[sl]))
+                out.append(f.getFloat64([vr["a"]], 18))
+            f.doStep(currentCommunicationPoint=t[k], communicationStepSize=dt)
+        f.terminate()
+    finally:
+        f.freeInstance()
+        shutil.rmtree(where, ignore_errors=True)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_fmus_validate_and_read_as_the_python_sensor(fmus, fmi):
+    import dataclasses
+    from fmpy.validation import validate_fmu
+    assert validate_fmu(str(fmus[fmi])) == []
+    sc = ns.load("flight")
+    grad = dataclasses.replace(sc.gradiometer, errors=ns.every_term())
+    p, earth, seed = sn.parameters_of(sc.field, grad, sc.step)
+    py = sn.build(p, earth, seed)
+    t = np.arange(40) * sc.step
+    rows = ns.rows_of(sc.trajectory.kinematics(t, sc.omega_e))
+    want = np.array([py.sample(tk, u)[0] for tk, u in zip(t.tolist(), rows.tolist())])
+    got = _drive(fmus[fmi], fmi, p, earth, seed, rows, t, sc.step)
+    s = ns.summary(want, got)
+    assert s["equal"] > 0.8 and s["of_g"] <= 4, s
+
+
+def test_bare_host_two_instances_rollback_bad_inputs_and_calls_out_of_order(bare_host):
+    """5000 steps (across the noise's block boundary at 4096) of two instances, bit for
+    bit; rollbacks, NaN and non-unit inputs, steps at the wrong time or size, calls out
+    of order, an invalid parameter: each the documented status (tests/bare_host_sensor.c)."""
+    exe, fmu = bare_host()
+    assert "5000 steps" in run_host(exe, fmu, "run", 5000)
+
+
+def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
+    """Issue 22's crash sequences (a state freed twice, serialize buffers of the wrong
+    size, NULL pointers everywhere): the documented status, no sanitizer report; states
+    left unfreed are freed by freeInstance (LeakSanitizer)."""
+    exe, fmu = bare_host(sanitize=True)
+    run_host(exe, fmu, "hostile")
+    run_host(exe, fmu, "run", 300)
+
+
+def test_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
+    exe, fmu = bare_host(sanitize=True)
+    assert "10000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 10000)
+
+
+@pytest.mark.slow
+def test_a_million_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
+    exe, fmu = bare_host(sanitize=True)
+    assert "1000000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 1_000_000,
+                                                      timeout=3600)
