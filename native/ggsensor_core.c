@@ -516,6 +516,71 @@ static void add_spec(uint64_t seed, int term, double sigma, double *values, int 
         values[i] = values[i] + sigma * ggs_standard_normal(&g);
 }
 
+/* The native FMU's parameter ranges (native/README.md): outside them no sample can be
+ * finite (or the field model does not hold), so they are refused at the end of
+ * initialisation, named, instead of every doStep blaming the inputs. Each on |value|,
+ * every element of a block checked; `lo` is 0 where 0 is allowed. */
+static const struct { int first, count; double lo, hi; const char *unit; } RANGES[] = {
+    {GGS_DT, 1, 1e-6, 1e3, "s"},
+    {GGS_L, 1, 1e-6, 1e3, "m"},
+    {GGS_NOISE_PSD, 1, 0.0, 1e3, "m/s2/Hz0.5"},
+    {GGS_RESOLUTION, 1, 0.0, 1e3, "m/s2"},
+    {GGS_BIAS, 18, 0.0, 1e3, "m/s2"},
+    {GGS_OMEGA_E, 1, 0.0, 1e-3, "rad/s"},
+    {GGS_MU, 1, 1e10, 1e16, "m3/s2"},
+    {GGS_A, 1, 1e6, 1e8, "m"},
+    {GGS_J2, 3, 0.0, 1.0, "1"},
+    {GGS_RADIUS, 1, 1e6, 1e8, "m"},
+    {GGS_MIN_HEIGHT, 1, 0.0, 1e6, "m"},
+    {GGS_SCALE_FACTOR, 18, 0.0, 1.0, "1"},
+    {GGS_NONLINEARITY, 18, 0.0, 1.0, "s2/m"},
+    {GGS_MISALIGNMENT, 36, 0.0, 1.0, "rad"},
+    {GGS_POSITION, 54, 0.0, 1e3, "m"},
+    {GGS_SPEC, 1, 0.0, 1e3, "m/s2"},
+    {GGS_SPEC + 1, 1, 0.0, 1.0, "1"},
+    {GGS_SPEC + 2, 1, 0.0, 1.0, "s2/m"},
+    {GGS_SPEC + 3, 1, 0.0, 1.0, "rad"},
+    {GGS_SPEC + 4, 1, 0.0, 1e3, "m"},
+    {GGS_BIAS_INSTABILITY, 1, 0.0, 1e3, "m/s2"},
+    {GGS_FLICKER_TAU1, 2, 1e-6, 1e12, "s"},
+    {GGS_RANDOM_WALK, 1, 0.0, 1e3, "m/s2/s0.5"},
+    {GGS_BASELINE_ERROR, 1, 0.0, 1e3, "m"},
+};
+
+/* 0 if every parameter is inside RANGES and every anomaly's mass and depth in theirs,
+ * else nonzero and a message naming the parameter. */
+static int parameter_problem(const double p[GGS_NPARAMETERS], char *why, size_t n)
+{
+    char v[32], lo[32], hi[32], text[256];
+    size_t r;
+    int i;
+    for (r = 0; r < sizeof RANGES / sizeof RANGES[0]; r++)
+        for (i = RANGES[r].first; i < RANGES[r].first + RANGES[r].count; i++) {
+            double x = fabs(p[i]);
+            if (x >= RANGES[r].lo && x <= RANGES[r].hi)
+                continue;
+            format_double(p[i], v, sizeof v);
+            format_double(RANGES[r].lo, lo, sizeof lo);
+            format_double(RANGES[r].hi, hi, sizeof hi);
+            snprintf(text, sizeof text, "%s %s: |%s| must be in [%s, %s] %s", v, RANGES[r].unit,
+                     ggs_parameter_name(i), lo, hi, RANGES[r].unit);
+            return fail(why, n, "parameter %s = %s (the native FMU's range: no sample could be "
+                        "finite outside it)", ggs_parameter_name(i), text);
+        }
+    for (i = 0; i < GGS_MAX_ANOMALIES; i++) {
+        const double *m = p + GGS_ANOMALY + 4 * i;
+        if (m[3] != 0.0 && !(fabs(m[3]) <= 1e22))
+            return fail_value(why, n, "parameter %s = %s kg: |mass| must be <= 1e22 kg (the "
+                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 3),
+                              m[3]);
+        if (m[3] != 0.0 && !(m[2] <= 1e6))
+            return fail_value(why, n, "parameter %s = %s m: the depth must be <= 1e6 m (the "
+                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 2),
+                              m[2]);
+    }
+    return 0;
+}
+
 int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint64_t seed,
               int sampling, char *why, size_t n)
 {
@@ -580,6 +645,8 @@ int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint6
     if (!(p[GGS_L] + p[GGS_BASELINE_ERROR] > 0))
         return fail_value(why, n, "parameter %s = %s m: L + baseline_error must be positive",
                           "baseline_error", p[GGS_BASELINE_ERROR]);
+    if (parameter_problem(p, why, n))
+        return 1;
     s->dt = p[GGS_DT], s->L = p[GGS_L], s->baseline_error = p[GGS_BASELINE_ERROR];
     s->min_height = p[GGS_MIN_HEIGHT], s->seed = seed, s->sampling = sampling;
     s->noise_psd = p[GGS_NOISE_PSD], s->resolution = p[GGS_RESOLUTION];

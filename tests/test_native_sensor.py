@@ -175,15 +175,30 @@ def _a_state():
     ({"baseline_error": -0.2}, "baseline_error"),
     ({"anomaly3_mass": 1e12, "anomaly3_lat_deg": 91.0}, "anomaly3_lat_deg"),
     ({"anomaly2_mass": 1e12, "anomaly2_depth": 0.0}, "anomaly2_depth"),
-    ({"bias_instability": 1e-7, "flicker_tau1": 1e-20, "flicker_tau2": 1e20}, "flicker_tau2"),
 ])
 def test_invalid_parameters_are_refused_naming_them(core, change, name):
     p = {**sn.DEFAULTS, **change}
     with pytest.raises(ValueError, match=name):
         ns.CSensor(core, p)
-    if name != "flicker_tau2":                 # the native range: Python has no cap
-        with pytest.raises(ValueError, match=name.split("_")[0]):   # Python: "spec bias", "flicker_band"
-            sn.build(p)
+    with pytest.raises(ValueError, match=name.split("_")[0]):   # Python: "spec bias", "flicker_band"
+        sn.build(p)
+
+
+@pytest.mark.parametrize("change, name", [
+    ({"L": 1e-300}, "L"), ({"mu": 1e308}, "mu"), ({"omega_e": 1e308}, "omega_e"),
+    ({"dt": 1e-300}, "dt"), ({"J2": 1e300}, "J2"), ({"a": 1.0}, "a"),
+    ({"min_height": -1e7}, "min_height"), ({"noise_psd": 1e300}, "noise_psd"),
+    ({"position4_y_z": 1e10}, "position4_y_z"), ({"scale_factor2_x": 3.0}, "scale_factor2_x"),
+    ({"bias_instability": 1e-7, "flicker_tau2": 1e20}, "flicker_tau2"),
+    ({"anomaly5_mass": 1e30}, "anomaly5_mass"),
+    ({"anomaly5_mass": 1e12, "anomaly5_depth": 1e7}, "anomaly5_depth"),
+])
+def test_parameters_that_can_never_give_a_finite_sample_are_refused(core, change, name):
+    """The native ranges (native/README.md): named, where the Python sensor builds."""
+    p = {**sn.DEFAULTS, **change}
+    with pytest.raises(ValueError, match=f"parameter {name} = .*native FMU's range"):
+        ns.CSensor(core, p)
+    sn.build(p)
 
 
 def test_unusable_inputs_are_refused_with_the_pythons_message(core):
