@@ -46,8 +46,9 @@ from pathlib import Path
 from ggins import __version__
 from ggins.build import cc as cbuild
 from ggins.fmi.artifacts import DEFAULT_EXPERIMENT, native_fmu, resource_dir
-from ggins.fmi.variables import (NAVIGATOR, SENSOR, Model, c_sources, fmi2_model_description,
-                                 fmi3_build_description, fmi3_model_description)
+from ggins.fmi.variables import (AIDED_NATIVE, NAVIGATOR, SENSOR, Model, c_sources,
+                                 fmi2_model_description, fmi3_build_description,
+                                 fmi3_model_description)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,17 +73,25 @@ class NativeModel:
 
 
 #: The native models, by model identifier: what ``ggins build`` builds as "native".
+def _c_files(*files: str, wrapper: str) -> dict:
+    return {fmi: (*files, wrapper.format(fmi)) for fmi in (2, 3)}
+
+
 NATIVE_MODELS = {m.identifier: m for m in (
     NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", "ggnav_fmu.h", "ggfmu_blob.h"),
-                {2: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggfmu_blob.c",
-                     "ggnav_fmi2.c"),
-                 3: ("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggfmu_blob.c",
-                     "ggnav_fmi3.c")}),
+                _c_files("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggfmu_blob.c",
+                         wrapper="ggnav_fmi{}.c")),
+    # The aided navigator: the navigator's core under the filter (ggaided_core.h).
+    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", "ggaided_fmu.h",
+                                          "ggfmu_blob.h"),
+                _c_files("ggnav_core.c", "ggaided_kalman.c", "ggaided_model.c",
+                         "ggaided_core.c", "ggaided_fmu.c", "ggaided_fmustate.c", "ggfmu_blob.c",
+                         wrapper="ggaided_fmi{}.c")),
+    # The sensor: its own core (field, eq. 6, instrument, numpy's random numbers).
     NativeModel(SENSOR, "ggsensor", ("ggsensor_core.h", "ggsensor_random.h",
                                      "ggsensor_ziggurat.h", "ggsensor_fmu.h", "ggfmu_blob.h"),
-                {fmi: ("ggsensor_core.c", "ggsensor_random.c", "ggsensor_fmu.c",
-                       "ggsensor_fmustate.c", "ggfmu_blob.c", f"ggsensor_fmi{fmi}.c")
-                 for fmi in (2, 3)}),
+                _c_files("ggsensor_core.c", "ggsensor_random.c", "ggsensor_fmu.c",
+                         "ggsensor_fmustate.c", "ggfmu_blob.c", wrapper="ggsensor_fmi{}.c")),
 )}
 MODEL = NAVIGATOR.identifier            # the default model of the functions below
 #: GGNavigator's C (kept as names: the tests and tools build from them).
@@ -167,14 +176,14 @@ def instantiation_token(build: str) -> str:
 
 
 def c_model(model: Model) -> Model:
-    """The Real variables of ``model``, the generated C interface's: a model's other
-    parameters (GGSensor's Integer seed and String earth) follow every Real variable,
-    so that the Reals' value references are the same, and its C handles them by name."""
-    reals = tuple(g for g in model.groups if g.type == "Real")
-    if model.groups[:len(reals)] != reals:
-        raise ValueError(f"{model.identifier}: the variables that are not Reals must "
-                         "follow the Reals")
-    return dataclasses.replace(model, groups=reals)
+    """``model`` without its Integer and String parameters, the generated C interface's:
+    they follow every other variable (GGSensor's seed and earth), so that the others'
+    value references are the same, and the model's C handles them by name."""
+    kept = tuple(g for g in model.groups if g.type not in ("Integer", "String"))
+    if model.groups[:len(kept)] != kept:
+        raise ValueError(f"{model.identifier}: the Integer and String variables must "
+                         "follow the others")
+    return dataclasses.replace(model, groups=kept)
 
 
 def source_files(fmi: int, defaults: dict[str, float], model: str = MODEL) -> dict[str, bytes]:
