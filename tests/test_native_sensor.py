@@ -392,3 +392,61 @@ def test_a_million_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
     exe, fmu = bare_host(sanitize=True)
     assert "1000000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 1_000_000,
                                                       timeout=3600)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_state_functions_refuse_null_pointers_and_wrong_sizes_in_both_fmi_versions(fmus, fmi):
+    """Issue 22, items 1-3, through the raw FMI functions (ctypes) of both FMUs: the
+    documented status, never a crash; the instance works after."""
+    import ctypes as C
+    import shutil
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+    md = read_model_description(str(fmus[fmi]))
+    where = extract(str(fmus[fmi]))
+    f = (FMU2Slave if fmi == 2 else FMU3Slave)(guid=md.guid, unzipDirectory=where,
+                                               modelIdentifier="GGSensor", instanceName="raw")
+    OK, ERROR = 0, 3
+    try:
+        f.instantiate()
+        if fmi == 2:
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
+        else:
+            f.enterInitializationMode(startTime=0.0)
+        f.exitInitializationMode()
+        dll, c = f.dll, f.component
+        S = "FMUstate" if fmi == 2 else "FMUState"
+        fn = lambda name: getattr(dll, f"fmi{fmi}{name.replace('FMUstate', S)}")  # noqa: E731
+        get, free, size_of, ser, set_ = (fn(n) for n in (
+            "GetFMUstate", "FreeFMUstate", "SerializedFMUstateSize", "SerializeFMUstate",
+            "SetFMUstate"))
+        deser = fn("DeSerializeFMUstate" if fmi == 2 else "DeserializeFMUState")
+        s, n = C.c_void_p(), C.c_size_t()
+        assert get(c, C.byref(s)) == OK and s.value
+        assert free(c, C.byref(s)) == OK and s.value is None      # 1: set to NULL
+        assert free(c, C.byref(s)) == OK                          # a second free: no-op
+        assert get(c, C.byref(s)) == OK and size_of(c, s, C.byref(n)) == OK
+        byte = C.c_char if fmi == 2 else C.c_ubyte
+        buf, small = (byte * (n.value + 4096))(), (byte * 16)()
+        for size, into in ((n.value + 4096, buf), (256 << 20, small), (16, small)):  # 2
+            assert ser(c, s, into, size) == ERROR
+        assert bytes(small) == b"\0" * 16
+        assert ser(c, s, buf, n.value) == OK
+        assert get(c, None) == ERROR and free(c, None) == ERROR                # 3: NULLs
+        assert size_of(c, s, None) == ERROR and deser(c, buf, n, None) == ERROR
+        assert set_(c, None) == ERROR and size_of(c, None, C.byref(n)) == ERROR
+        v, vr = (C.c_double * 1)(), (C.c_uint32 * 1)(1)
+        if fmi == 2:
+            assert dll.fmi2GetReal(None, vr, 1, v) == ERROR
+            assert dll.fmi2SetReal(c, vr, 1, None) == ERROR
+        else:
+            assert dll.fmi3GetFloat64(None, vr, 1, v, 1) == ERROR
+            assert dll.fmi3SetFloat64(c, vr, 1, None, 1) == ERROR
+        assert set_(c, s) == OK and free(c, C.byref(s)) == OK    # still a working instance
+        f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        f.terminate()
+    finally:
+        f.freeInstance()
+        shutil.rmtree(where, ignore_errors=True)
