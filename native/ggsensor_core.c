@@ -37,9 +37,7 @@ const double GGS_MEAN_WEIGHT[GGS_MEAN_NODES] = {0.27777777777777785, 0.444444444
 
 /* ------------------------------------------------------------------ messages */
 
-/* The shortest decimal that reads back as v, written as Python's repr writes a float:
- * positional for decimal exponents -4 ... 15 (with ".0" if whole), else 1.5e-05. */
-static void format_double(double v, char *buf, size_t n)
+void ggs_format_double(double v, char *buf, size_t n)
 {
     char e[32];
     int digits, exponent;
@@ -71,7 +69,7 @@ static int fail(char *why, size_t n, const char *format, const char *a, const ch
 static int fail_value(char *why, size_t n, const char *format, const char *name, double v)
 {
     char text[32];
-    format_double(v, text, sizeof text);
+    ggs_format_double(v, text, sizeof text);
     return fail(why, n, format, name, text);
 }
 
@@ -79,7 +77,7 @@ static int fail_value(char *why, size_t n, const char *format, const char *name,
 
 static const char AXES[] = "xyz";
 
-const char *ggs_parameter_name(int i)
+const char *ggs_parameter_name(int i, char buf[GGS_NAME_SIZE])
 {
     static const char *const FIXED[] = {"dt", "L", "noise_psd", "resolution"};
     static const char *const EARTH[] = {"omega_e", "mu", "a", "J2", "J3", "J4", "radius",
@@ -89,34 +87,43 @@ const char *ggs_parameter_name(int i)
                                        "spec_misalignment", "spec_position"};
     static const char *const TAIL[] = {"bias_instability", "flicker_tau1", "flicker_tau2",
                                        "random_walk", "baseline_error"};
-    static char names[GGS_NPARAMETERS][32];   /* built once; read-only after */
-    static int built = 0;
-    int k, a, c;
+    int a, tri, ax;
     if (i < 0 || i >= GGS_NPARAMETERS)
         return NULL;
     if (i < GGS_BIAS) return FIXED[i];
     if (i >= GGS_OMEGA_E && i < GGS_ANOMALY) return EARTH[i - GGS_OMEGA_E];
     if (i >= GGS_SPEC && i < GGS_BIAS_INSTABILITY) return SPEC[i - GGS_SPEC];
     if (i >= GGS_BIAS_INSTABILITY) return TAIL[i - GGS_BIAS_INSTABILITY];
-    if (!built) {      /* the per-accelerometer names (a benign race: same bytes) */
-        for (a = 0; a < 18; a++) {
-            int tri = a / 3 + 1, ax = a % 3;
-            snprintf(names[GGS_BIAS + a], 32, "bias%d_%c", tri, AXES[ax]);
-            snprintf(names[GGS_SCALE_FACTOR + a], 32, "scale_factor%d_%c", tri, AXES[ax]);
-            snprintf(names[GGS_NONLINEARITY + a], 32, "nonlinearity%d_%c", tri, AXES[ax]);
-            for (c = 0; c < 2; c++)
-                snprintf(names[GGS_MISALIGNMENT + 2 * a + c], 32, "misalignment%d_%c_%c", tri,
-                         AXES[ax], AXES[(ax + 1 + c) % 3]);
-            for (c = 0; c < 3; c++)
-                snprintf(names[GGS_POSITION + 3 * a + c], 32, "position%d_%c_%c", tri,
-                         AXES[ax], AXES[c]);
-        }
-        for (k = 0; k < GGS_MAX_ANOMALIES; k++)
-            for (c = 0; c < 4; c++)
-                snprintf(names[GGS_ANOMALY + 4 * k + c], 32, "anomaly%d_%s", k + 1, ANOMALY[c]);
-        built = 1;
+    if (i >= GGS_ANOMALY && i < GGS_SCALE_FACTOR) {
+        a = i - GGS_ANOMALY;
+        snprintf(buf, GGS_NAME_SIZE, "anomaly%d_%s", a / 4 + 1, ANOMALY[a % 4]);
+        return buf;
     }
-    return names[i];
+    /* the per-accelerometer terms: accelerometer a = 3 (triad - 1) + axis */
+    if (i < GGS_OMEGA_E)
+        a = i - GGS_BIAS;
+    else if (i < GGS_NONLINEARITY)
+        a = i - GGS_SCALE_FACTOR;
+    else if (i < GGS_MISALIGNMENT)
+        a = i - GGS_NONLINEARITY;
+    else if (i < GGS_POSITION)
+        a = (i - GGS_MISALIGNMENT) / 2;
+    else
+        a = (i - GGS_POSITION) / 3;
+    tri = a / 3 + 1, ax = a % 3;
+    if (i < GGS_OMEGA_E)
+        snprintf(buf, GGS_NAME_SIZE, "bias%d_%c", tri, AXES[ax]);
+    else if (i < GGS_NONLINEARITY)
+        snprintf(buf, GGS_NAME_SIZE, "scale_factor%d_%c", tri, AXES[ax]);
+    else if (i < GGS_MISALIGNMENT)
+        snprintf(buf, GGS_NAME_SIZE, "nonlinearity%d_%c", tri, AXES[ax]);
+    else if (i < GGS_POSITION)
+        snprintf(buf, GGS_NAME_SIZE, "misalignment%d_%c_%c", tri, AXES[ax],
+                 AXES[(ax + 1 + (i - GGS_MISALIGNMENT) % 2) % 3]);
+    else
+        snprintf(buf, GGS_NAME_SIZE, "position%d_%c_%c", tri, AXES[ax],
+                 AXES[(i - GGS_POSITION) % 3]);
+    return buf;
 }
 
 double ggs_parameter_default(int i)
@@ -551,7 +558,7 @@ static const struct { int first, count; double lo, hi; const char *unit; } RANGE
  * else nonzero and a message naming the parameter. */
 static int parameter_problem(const double p[GGS_NPARAMETERS], char *why, size_t n)
 {
-    char v[32], lo[32], hi[32], text[256];
+    char v[32], lo[32], hi[32], text[256], name[GGS_NAME_SIZE];
     size_t r;
     int i;
     for (r = 0; r < sizeof RANGES / sizeof RANGES[0]; r++)
@@ -559,23 +566,23 @@ static int parameter_problem(const double p[GGS_NPARAMETERS], char *why, size_t 
             double x = fabs(p[i]);
             if (x >= RANGES[r].lo && x <= RANGES[r].hi)
                 continue;
-            format_double(p[i], v, sizeof v);
-            format_double(RANGES[r].lo, lo, sizeof lo);
-            format_double(RANGES[r].hi, hi, sizeof hi);
+            ggs_format_double(p[i], v, sizeof v);
+            ggs_format_double(RANGES[r].lo, lo, sizeof lo);
+            ggs_format_double(RANGES[r].hi, hi, sizeof hi);
             snprintf(text, sizeof text, "%s %s: |%s| must be in [%s, %s] %s", v, RANGES[r].unit,
-                     ggs_parameter_name(i), lo, hi, RANGES[r].unit);
+                     ggs_parameter_name(i, name), lo, hi, RANGES[r].unit);
             return fail(why, n, "parameter %s = %s (the native FMU's range: no sample could be "
-                        "finite outside it)", ggs_parameter_name(i), text);
+                        "finite outside it)", ggs_parameter_name(i, name), text);
         }
     for (i = 0; i < GGS_MAX_ANOMALIES; i++) {
         const double *m = p + GGS_ANOMALY + 4 * i;
         if (m[3] != 0.0 && !(fabs(m[3]) <= 1e22))
             return fail_value(why, n, "parameter %s = %s kg: |mass| must be <= 1e22 kg (the "
-                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 3),
+                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 3, name),
                               m[3]);
         if (m[3] != 0.0 && !(m[2] <= 1e6))
             return fail_value(why, n, "parameter %s = %s m: the depth must be <= 1e6 m (the "
-                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 2),
+                              "native FMU's range)", ggs_parameter_name(GGS_ANOMALY + 4 * i + 2, name),
                               m[2]);
     }
     return 0;
@@ -586,6 +593,7 @@ int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint6
 {
     const double *p = par;
     double mis[18][2], tc[GGS_MAX_FLICKER], sigma;
+    char name[GGS_NAME_SIZE];
     int i, j, c, nc;
     static const char *const NOISE[] = {"noise_psd", "bias_instability", "random_walk",
                                         "resolution"};
@@ -596,7 +604,7 @@ int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint6
     memset(s, 0, sizeof *s);
     for (i = 0; i < GGS_NPARAMETERS; i++)
         if (!isfinite(p[i]))
-            return fail_value(why, n, "parameters not finite: %s = %s", ggs_parameter_name(i),
+            return fail_value(why, n, "parameters not finite: %s = %s", ggs_parameter_name(i, name),
                               p[i]);
     if (earth != GGS_ZONAL_EARTH && earth != GGS_POINT_MASS)
         return fail(why, n, "parameter earth%s%s: expected one of ZonalEarth, PointMass", "", "");
@@ -613,7 +621,6 @@ int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint6
     for (i = 0; i < GGS_MAX_ANOMALIES; i++) {
         const double *m = p + GGS_ANOMALY + 4 * i;
         int k = s->field.nanomalies;
-        char name[32];
         if (m[3] == 0.0)
             continue;
         if (!(fabs(m[0]) <= 90.0)) {
@@ -634,7 +641,7 @@ int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint6
     for (i = 0; i < 5; i++)
         if (!(p[GGS_SPEC + i] >= 0))
             return fail_value(why, n, "parameter %s = %s: a 1 sigma must be a finite "
-                              "number >= 0", ggs_parameter_name(GGS_SPEC + i), p[GGS_SPEC + i]);
+                              "number >= 0", ggs_parameter_name(GGS_SPEC + i, name), p[GGS_SPEC + i]);
     for (i = 0; i < 4; i++)
         if (!(p[noise_index[i]] >= 0))
             return fail_value(why, n, "parameter %s = %s: must be >= 0 (0: off)", NOISE[i],
@@ -743,7 +750,7 @@ int ggs_problem(const ggs_sensor *s, const double u[GGS_NKINEMATIC], char *why, 
     qn = sqrt(u[9] * u[9] + u[10] * u[10] + u[11] * u[11] + u[12] * u[12]);
     if (!(fabs(qn - 1.0) <= QUATERNION_TOLERANCE)) {
         for (i = 0; i < 4; i++)
-            format_double(u[9 + i], t[i], sizeof t[i]);
+            ggs_format_double(u[9 + i], t[i], sizeof t[i]);
         snprintf(text, sizeof text, "%s %s %s %s", t[0], t[1], t[2], t[3]);
         return fail_value(why, n, "input quaternion q_w q_x q_y q_z = %s is not unit "
                           "(|q| = %s; tolerance 1e-06)", text, qn);
@@ -751,15 +758,15 @@ int ggs_problem(const ggs_sensor *s, const double u[GGS_NKINEMATIC], char *why, 
     h = s->field.zonal ? ellipsoid_height(u[0], u[1], u[2])
                        : sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) - s->field.radius;
     for (i = 0; i < 3; i++)
-        format_double(u[i], t[i], sizeof t[i]);
+        ggs_format_double(u[i], t[i], sizeof t[i]);
     snprintf(text, sizeof text, "%s %s %s", t[0], t[1], t[2]);
     if (isnan(h))
         return fail(why, n, "input position r_x r_y r_z = %s m has no height above the "
                     "reference surface (out of any physical range)%s", text, "");
     if (!(h >= s->min_height)) {
         char hs[32], ms[32], tail[160];
-        format_double(h, hs, sizeof hs);
-        format_double(s->min_height, ms, sizeof ms);
+        ggs_format_double(h, hs, sizeof hs);
+        ggs_format_double(s->min_height, ms, sizeof ms);
         snprintf(tail, sizeof tail, "%s m above the reference surface, below min_height = %s m",
                  hs, ms);
         return fail(why, n, "input position r_x r_y r_z = %s m is inside the Earth: %s", text,

@@ -88,8 +88,10 @@ typedef struct {
     ggs_stream streams[GGS_MAX_STREAMS][18];
 } ggs_sensor;
 
-/* The name of Real parameter i (ggins.physics.sensor.PARAMETERS), or NULL. */
-const char *ggs_parameter_name(int i);
+/* The name of Real parameter i (ggins.physics.sensor.PARAMETERS), written into buf when
+ * it is not a constant; NULL if there is none. */
+#define GGS_NAME_SIZE 32
+const char *ggs_parameter_name(int i, char buf[GGS_NAME_SIZE]);
 /* Default value of Real parameter i. */
 double ggs_parameter_default(int i);
 
@@ -109,6 +111,10 @@ int ggs_problem(const ggs_sensor *s, const double u[GGS_NKINEMATIC], char *why, 
 int ggs_sample(ggs_sensor *s, double t, const double u[GGS_NKINEMATIC],
                const double nodes[][GGS_NKINEMATIC], double readings[GGS_NREADINGS],
                double g[GGS_NGRAVITY], char *why, size_t n);
+
+/* The shortest decimal that reads back as v, written as Python's repr writes a float:
+ * positional for decimal exponents -4 ... 15 (with ".0" if whole), else 1.5e-05. */
+void ggs_format_double(double v, char *buf, size_t n);
 
 /* sizeof(ggs_sensor), for a caller that allocates it without this header (ctypes). */
 size_t ggs_sizeof_sensor(void);

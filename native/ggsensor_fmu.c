@@ -31,22 +31,6 @@ static const char *const EARTHS[] = {"PointMass", "ZonalEarth"};   /* GGS_POINT_
 
 /* ------------------------------------------------------------------ helpers */
 
-void gs_format_double(double v, char *buf, size_t n)
-{
-    int digits;
-    if (n == 0)
-        return;
-    if (isnan(v) || isinf(v)) {
-        snprintf(buf, n, "%s", isnan(v) ? "nan" : v > 0 ? "inf" : "-inf");
-        return;
-    }
-    for (digits = 1; digits <= 17; digits++) {   /* shortest round trip, as Python's repr */
-        snprintf(buf, n, "%.*g", digits, v);
-        if (strtod(buf, NULL) == v)
-            break;
-    }
-}
-
 const char *gs_mode_name(int mode)
 {
     switch (mode) {
@@ -230,7 +214,7 @@ gs_status gs_setup(gs_instance *g, const char *fn, double start_time)
     if (!gs_allowed(g, fn, GS_INSTANTIATED))
         return GS_ERROR;
     if (!isfinite(start_time)) {
-        gs_format_double(start_time, t, sizeof t);
+        ggs_format_double(start_time, t, sizeof t);
         gs_log(g, GS_ERROR, "%s: the start time %s s is not finite", fn, t);
         return GS_ERROR;
     }
@@ -303,22 +287,23 @@ static void evaluate(gs_instance *g)
 
 gs_status gs_do_step(gs_instance *g, const char *fn, double t, double h)
 {
-    char a[32], b[32];
+    char a[32], b[32], c[32];
     double dt, expected;
     if (!gs_allowed(g, fn, GS_STEPPING))
         return GS_ERROR;
     dt = g->sensor.dt;
-    gs_format_double(t, a, sizeof a);
+    ggs_format_double(t, a, sizeof a);
     if (!(fabs(h - dt) <= 1e-9 * dt)) {
-        gs_format_double(h, b, sizeof b);
+        ggs_format_double(h, b, sizeof b);
+        ggs_format_double(dt, c, sizeof c);
         gs_log(g, GS_DISCARD, "%s(t=%s s): communication step %s s differs from the "
-               "instrument sample interval dt = %.17g s (set parameter dt); step refused, "
-               "state unchanged", fn, a, b, dt);
+               "instrument sample interval dt = %s s (set parameter dt); step refused, "
+               "state unchanged", fn, a, b, c);
         return GS_DISCARD;
     }
     expected = gs_time(g);
     if (!(fabs(t - expected) <= 0.25 * dt)) {
-        gs_format_double(expected, b, sizeof b);
+        ggs_format_double(expected, b, sizeof b);
         gs_log(g, GS_DISCARD, "%s(t=%s s): the sensor is at t = %s s; a step was skipped or "
                "repeated without restoring the FMU state; step refused, state unchanged",
                fn, a, b);
@@ -427,7 +412,7 @@ gs_status gs_get_reals(gs_instance *g, const char *fn, int fmi, const unsigned v
                     status = g->v.mode == GS_FAILED ? GS_ERROR : GS_WARNING;
                     if (!logged) {
                         char t[32];
-                        gs_format_double(gs_time(g), t, sizeof t);
+                        ggs_format_double(gs_time(g), t, sizeof t);
                         gs_log(g, status, "%s(t=%s s): %s; the outputs read are NaN and the "
                                "next doStep is discarded", fn, t,
                                g->bad[0] ? g->bad : "the instance failed");

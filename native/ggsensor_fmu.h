@@ -91,7 +91,6 @@ void gs_log(const gs_instance *g, gs_status status, const char *format, ...)
     __attribute__((format(printf, 3, 4)))
 #endif
     ;
-void gs_format_double(double v, char *buf, size_t n);
 const char *gs_mode_name(int mode);
 int gs_allowed(gs_instance *g, const char *fn, int mask);
 gs_status gs_set_logging(gs_instance *g, const char *fn, int on, size_t n,

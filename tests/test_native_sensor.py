@@ -102,9 +102,10 @@ def core(tmp_path_factory):
 
 
 def test_parameter_table_is_the_sensors(core):
-    assert [core.ggs_parameter_name(i).decode() for i in range(len(sn.PARAMETERS))] \
+    buf = ctypes.create_string_buffer(32)
+    assert [core.ggs_parameter_name(i, buf).decode() for i in range(len(sn.PARAMETERS))] \
         == [p.name for p in sn.PARAMETERS]
-    assert core.ggs_parameter_name(len(sn.PARAMETERS)) is None
+    assert core.ggs_parameter_name(len(sn.PARAMETERS), buf) is None
     assert [core.ggs_parameter_default(i) for i in range(len(sn.PARAMETERS))] \
         == [p.default for p in sn.PARAMETERS]
 
