@@ -2,7 +2,7 @@
  * (no Python, no FMI library). tests/test_native_sensor.py compiles and runs it, plain
  * and under ASan+UBSan (with LeakSanitizer).
  *
- *   cc -std=c99 -O2 -I FMU/sources tests/bare_host_sensor.c -o bare_host_sensor -ldl
+ *   cc -std=c99 -O2 -I FMU/sources tests/bare_host_sensor.c -o bare_host_sensor -ldl -lpthread
  *   ./bare_host_sensor FMU MODE [N]
  *
  * FMU is an extracted native/fmi2/GGSensor.fmu (its sources/ give the FMI types and the
@@ -21,6 +21,8 @@
  *             Then states left unfreed: freeInstance frees them.
  *   fuzz      N mutations of a state after 8 steps, each deserialized; prints how many
  *             were accepted (the checksum refuses every one).
+ *   threads   four instances on four threads for N steps (default 500), each equal bit
+ *             for bit to one run alone before (run it under ThreadSanitizer).
  *
  * Exit status 0 when every check passed, 1 otherwise (each failure printed), 2 on a
  * usage error.
@@ -28,6 +30,7 @@
 #define _POSIX_C_SOURCE 200809L
 
 #include <math.h>
+#include <pthread.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -403,6 +406,47 @@ static int mode_fuzz(long n)
     return 0;
 }
 
+/* ----------------------------------------------------------------- threads */
+
+#define NTHREADS 4
+
+typedef struct { long n; double last[NOUT]; int ok; } job_t;
+
+static void *run_job(void *arg)
+{
+    job_t *job = arg;
+    env_t env;
+    fmi2Component c = instantiate("thread", &env);
+    long k;
+    job->ok = c != NULL && initialise(c, 0.1) == fmi2OK;
+    for (k = 0; job->ok && k < job->n; k++)
+        job->ok = step(c, k, NULL, job->last) == fmi2OK;
+    if (c)
+        finish(c);
+    return NULL;
+}
+
+static int mode_threads(long n)
+{
+    job_t alone, jobs[NTHREADS];
+    pthread_t th[NTHREADS];
+    int i;
+    alone.n = n;
+    run_job(&alone);
+    CHECK(alone.ok, "the run alone");
+    for (i = 0; i < NTHREADS; i++) {
+        jobs[i].n = n;
+        CHECK(pthread_create(&th[i], NULL, run_job, &jobs[i]) == 0, "pthread_create");
+    }
+    for (i = 0; i < NTHREADS; i++) {
+        pthread_join(th[i], NULL);
+        CHECK(jobs[i].ok && same(jobs[i].last, alone.last, NOUT),
+              "thread %d differs from the run alone", i);
+    }
+    printf("bare_host_sensor: threads: %d instances, %ld steps each, bit for bit\n", NTHREADS, n);
+    return 0;
+}
+
 /* -------------------------------------------------------------------- main */
 
 static int load(const char *fmu, host_lib *lib)
@@ -467,8 +511,8 @@ int main(int argc, char **argv)
     host_lib lib;
     long n = argc > 3 ? strtol(argv[3], NULL, 10) : 500;
     if (argc < 3 || (strcmp(argv[2], "run") && strcmp(argv[2], "hostile")
-                     && strcmp(argv[2], "fuzz"))) {
-        fprintf(stderr, "usage: %s FMU run|hostile|fuzz [N]\n", argv[0]);
+                     && strcmp(argv[2], "fuzz") && strcmp(argv[2], "threads"))) {
+        fprintf(stderr, "usage: %s FMU run|hostile|fuzz|threads [N]\n", argv[0]);
         return 2;
     }
     if (!load(argv[1], &lib))
@@ -477,6 +521,8 @@ int main(int argc, char **argv)
         mode_run(n);
     else if (!strcmp(argv[2], "hostile"))
         mode_hostile();
+    else if (!strcmp(argv[2], "threads"))
+        mode_threads(n);
     else
         mode_fuzz(n);
     host_close(lib);

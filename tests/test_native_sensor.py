@@ -226,8 +226,9 @@ def test_unusable_inputs_are_refused_with_the_pythons_message(core):
 
 
 # ------------------------------------------------------------------ the FMUs
-SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
-            "-fno-omit-frame-pointer", "-g")
+SANITIZE = {"asan": ("-fsanitize=address,undefined", "-fno-sanitize-recover=all",
+                     "-fno-omit-frame-pointer", "-g"),
+            "tsan": ("-fsanitize=thread", "-g")}
 BARE_ENV = {"PATH": "/usr/bin:/bin", "LC_ALL": "C"}
 
 
@@ -243,20 +244,20 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bare_host(fmus, tmp_path_factory):
-    """compile(sanitize) -> (bare_host_sensor executable, extracted FMI 2.0 FMU whose
-    library has the same flags)."""
+    """compile(sanitize: None, "asan" or "tsan") -> (bare_host_sensor executable,
+    extracted FMI 2.0 FMU whose library has the same flags)."""
     import shutil
     import zipfile
     from ggins.build import cc, native
     root = tmp_path_factory.mktemp("bare_host_sensor")
     made = {}
 
-    def build(sanitize=False):
+    def build(sanitize=None):
         if sanitize not in made:
             fmu = root / f"fmu_{sanitize}"
             with zipfile.ZipFile(fmus[2]) as z:
                 z.extractall(fmu)
-            flags = SANITIZE if sanitize else ()
+            flags = SANITIZE.get(sanitize, ())
             if sanitize:
                 src = fmu / "sources"
                 cc.compile_shared([src / u for u in native.compilation_units(2, "GGSensor")],
@@ -265,7 +266,7 @@ def bare_host(fmus, tmp_path_factory):
             exe = cc.compile_program([ROOT / "tests" / "bare_host_sensor.c"],
                                      root / f"bare_host_sensor_{sanitize}",
                                      include_dirs=[fmu / "sources", ROOT / "tests"],
-                                     extra_flags=(*flags, "-ldl"))
+                                     extra_flags=(*flags, "-pthread", "-ldl"))
             made[sanitize] = (exe, fmu)
         return made[sanitize]
     yield build
@@ -378,19 +379,19 @@ def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
     """Issue 22's crash sequences (a state freed twice, serialize buffers of the wrong
     size, NULL pointers everywhere): the documented status, no sanitizer report; states
     left unfreed are freed by freeInstance (LeakSanitizer)."""
-    exe, fmu = bare_host(sanitize=True)
+    exe, fmu = bare_host("asan")
     run_host(exe, fmu, "hostile")
     run_host(exe, fmu, "run", 300)
 
 
 def test_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
-    exe, fmu = bare_host(sanitize=True)
+    exe, fmu = bare_host("asan")
     assert "10000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 10000)
 
 
 @pytest.mark.slow
 def test_a_million_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
-    exe, fmu = bare_host(sanitize=True)
+    exe, fmu = bare_host("asan")
     assert "1000000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 1_000_000,
                                                       timeout=3600)
 
@@ -451,3 +452,21 @@ def test_state_functions_refuse_null_pointers_and_wrong_sizes_in_both_fmi_versio
     finally:
         f.freeInstance()
         shutil.rmtree(where, ignore_errors=True)
+
+
+def test_four_instances_on_four_threads_are_bit_identical_under_tsan(bare_host):
+    exe, fmu = bare_host("tsan")
+    assert "4 instances, 300 steps each" in run_host(exe, fmu, "threads", 300)
+
+
+def test_valgrind_finds_no_leak_or_error_with_unfreed_states(bare_host):
+    import shutil
+    if shutil.which("valgrind") is None:
+        pytest.skip("no valgrind")
+    exe, fmu = bare_host()
+    done = subprocess.run(["valgrind", "--leak-check=full", "--error-exitcode=9",
+                           "--errors-for-leak-kinds=definite,indirect", str(exe), str(fmu),
+                           "hostile"], env=BARE_ENV, capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0 and "All heap blocks were freed" in done.stderr, \
+        done.stderr[-3000:]
