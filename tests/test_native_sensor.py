@@ -470,3 +470,11 @@ def test_valgrind_finds_no_leak_or_error_with_unfreed_states(bare_host):
                           timeout=900)
     assert done.returncode == 0 and "All heap blocks were freed" in done.stderr, \
         done.stderr[-3000:]
+
+
+def test_the_benchmark_runs_and_reports_its_ratio():
+    from benchmarks import native_sensor as bench
+    r = bench.compare(samples=30, repeat=1)
+    assert r["ratio_python_over_native"] == (r["python_in_process"]["us_cpu_per_sample"]
+                                             / r["native_through_fmpy"]["us_cpu_per_sample"])
+    assert r["native_through_fmpy"]["us_cpu_per_sample"] > 0
