@@ -386,14 +386,22 @@ def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
 
 def test_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
     exe, fmu = bare_host("asan")
-    assert "10000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 10000)
+    tried, accepted = _fuzzed(run_host(exe, fmu, "fuzz", 10000))
+    assert tried > 9900 and accepted == 0
 
 
 @pytest.mark.slow
 def test_a_million_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
     exe, fmu = bare_host("asan")
-    assert "1000000 mutations, 0 accepted" in run_host(exe, fmu, "fuzz", 1_000_000,
-                                                      timeout=3600)
+    tried, accepted = _fuzzed(run_host(exe, fmu, "fuzz", 1_000_000, timeout=3600))
+    assert tried > 990_000 and accepted == 0
+
+
+def _fuzzed(out):
+    """(mutations tried, accepted) of the host's fuzz line (no-op mutations not counted)."""
+    import re
+    m = re.search(r"fuzz: (\d+) mutations, (\d+) accepted", out)
+    return int(m[1]), int(m[2])
 
 
 @pytest.mark.parametrize("fmi", [2, 3])
