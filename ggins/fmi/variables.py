@@ -395,61 +395,27 @@ AIDED = Model(
     ))
 
 
-#: GGSensor's FMI 3.0 names that differ from the FMI 2.0 ones: "a" is the readings.
-_SENSOR_FMI3_NAMES = {"a": "zonal_radius"}
-
-
-def _sensor_parameters():
-    """GGSensor's parameters in ggins.physics.sensor.PARAMETERS order: scalars, and each
-    per-accelerometer term one array (rows: triads 1-6, columns: axes x, y, z; then the
-    term's own axis) in FMI 3.0, its elements the FMI 2.0 scalars."""
-    from ggins.physics import instrument, sensor
-    shapes = {"bias": (6, 3), **{t.name: (6, 3) + t.tail for t in instrument.TERMS[1:]}}
-    whats = {"bias": "bias", **{t.name: t.what for t in instrument.TERMS[1:]}}
-    params, out, i = sensor.PARAMETERS, [], 0
-    while i < len(params):
-        p = params[i]
-        term = next((t for t in shapes if p.name.startswith(t) and p.name[len(t):][:1].isdigit()),
-                    None)
-        if term is None:
-            name = _SENSOR_FMI3_NAMES.get(p.name, p.name)
-            g = _scalar(p.name, _P, _FIX, p.unit, p.description, p.description.split(" [")[0],
-                        p.default)
-            out.append(dataclasses.replace(g, name=name))
-            i += 1
-            continue
-        shape = shapes[term]
-        block = params[i:i + math.prod(shape)]
-        axes = "; then the " + ("angle towards the next axis and the one after"
-                                if term == "misalignment" else "offset's body x, y, z") \
-            if len(shape) == 3 else ""
-        out.append(Group(term, "Real", _P, _FIX, p.unit, tuple(q.name for q in block),
-                         tuple(q.description for q in block),
-                         f"{whats[term]} of each accelerometer [{p.unit}] (rows: triads 1-6, "
-                         f"columns: the axis x, y, z it measures{axes})",
-                         f"{whats[term]} of each accelerometer", shape,
-                         tuple(q.default for q in block)))
-        i += len(block)
-    return out
-
-
 def _arrays(model: Model, arrays: dict, start=None) -> tuple:
     """``model``'s groups with runs of its scalars merged into FMI 3.0 arrays: ``arrays``
-    {array name: (its FMI 2.0 scalar names, in order; its description)}. The FMI 2.0
-    names, units and descriptions stay the scalars'; ``start``: that of every element
-    of an input whose scalars have none (FMI requires one)."""
-    first = {names[0]: (a, names, text) for a, (names, text) in arrays.items()}
-    members = {n for names, _ in arrays.values() for n in names}
+    {array name: (its FMI 2.0 scalar names, in order; its description[; its shape,
+    default one dimension])}. The FMI 2.0 names, units, descriptions and starts stay
+    the scalars'; ``start``: that of every element of an input whose scalars have none
+    (FMI requires one)."""
+    first = {spec[0][0]: (a, *spec) for a, spec in arrays.items()}
+    members = {n for spec in arrays.values() for n in spec[0]}
     out = []
     for g in model.groups:
         if g.name in first:
-            a, names, text = first[g.name]
-            parts = [model.group(n) for n in names]
+            a, names, text, *shape = first[g.name]
+            parts = [next(p for p in model.groups if p.elements == (n,)) for n in names]
             if len({(p.unit, p.causality, p.type) for p in parts}) != 1:
                 raise ValueError(f"{model.identifier}: {a} joins scalars of different kinds")
+            starts = tuple(p.start for p in parts)
             g = dataclasses.replace(g, name=a, elements=tuple(names),
                                     descriptions=tuple(p.description for p in parts),
-                                    description=text, shape=(len(names),))
+                                    description=text, shape=tuple(shape[0] if shape
+                                                                  else (len(names),)),
+                                    start=starts[0] if len(set(starts)) == 1 else starts)
         elif g.name in members:
             continue
         if g.causality == "input" and g.start is None and start is not None:
@@ -498,39 +464,69 @@ def _aided_native() -> Model:
                  (*reals, covariance, *flags))
 
 
-def _sensor_model() -> Model:
-    """GGSensor's table: ggins.physics.sensor's parameters, kinematic inputs, readings and
-    gravity outputs; then the Integer seed and the String earth. In FMI 3.0 the
-    per-accelerometer terms, the kinematic inputs and gravity are arrays."""
+def _sensor_scalars() -> Model:
+    """GGSensor's table, every variable a scalar: ggins.physics.sensor's parameters,
+    kinematic inputs, readings and gravity outputs; then the Integer seed and the String
+    earth."""
     from ggins.physics import earth, sensor
+    whats = {p: (unit, what) for p, unit, what in sensor.KINEMATIC_GROUPS}
     # Input starts: at rest on the equator at Greenwich, body axes along ECEF (so the
     # absolute rate is the Earth rate about z).
     at_rest = {"r_x": earth.WGS84_A, "q_w": 1.0, "w_z": earth.OMEGA_E}
     reading = TRUTH.group("a")
-    inputs = []
-    for prefix, unit, what in sensor.KINEMATIC_GROUPS:
-        n = 4 if prefix == "q" else 3
-        g = _vector(prefix, n, _IN, _CONT, unit, f"{what}, component {{a}} [{unit}]; the value "
-                    "at the current time", what)
-        inputs.append(dataclasses.replace(g, start=tuple(at_rest.get(e, 0.0)
-                                                         for e in g.elements)))
     return Model(
         "GGSensor",
         "Canonical gravity gradiometer for the gyro-free INS: a vehicle's kinematic state "
         "in, the 18 accelerometer readings (Tsai 1998, eq. 6) out",
         (
-            *_sensor_parameters(),
-            *inputs,
+            *(_scalar(p.name, _P, _FIX, p.unit, p.description, p.description.split(" [")[0],
+                      p.default) for p in sensor.PARAMETERS),
+            *(_scalar(n, _IN, _CONT, whats[n.split("_")[0]][0],
+                      f"{whats[n.split('_')[0]][1]}, component {n[-1]} "
+                      f"[{whats[n.split('_')[0]][0]}]; the value at the current time",
+                      f"{whats[n.split('_')[0]][1]}", at_rest.get(n, 0.0))
+              for n in sensor.KINEMATIC_NAMES),
             dataclasses.replace(reading, descriptions=tuple(
                 d + " of the inputs set now, at the current time"
                 for d in reading.descriptions), summary="the readings of the inputs set now"),
-            _vector("g", 3, _OUT, _CONT, "m/s2", "gravity (gravitation + centrifugal) at O by "
-                    "the sensor's field, ECEF {a} [m/s2]", "gravity at O, ECEF"),
+            *(_scalar(n, _OUT, _CONT, "m/s2", "gravity (gravitation + centrifugal) at O by "
+                      f"the sensor's field, ECEF {n[-1]} [m/s2]", "gravity at O, ECEF")
+              for n in sensor.GRAVITY_NAMES),
             _scalar("seed", _P, _FIX, None, "noise seed, >= 0", "noise seed", 0, "Integer"),
             _scalar("earth", _P, _FIX, None, "Earth model: ZonalEarth (mu, a, J2-J4, WGS-84 "
                     "ellipsoid) or PointMass (mu, radius, sphere)", "the Earth model",
                     sensor.DEFAULT_EARTH, "String"),
         ))
+
+
+def _sensor_model() -> Model:
+    """GGSensor's table (:func:`_sensor_scalars`) with FMI 3.0 arrays: the kinematic
+    inputs r[3] … dw[3], gravity g[3], each per-accelerometer term (rows: triads 1-6,
+    columns: the axis x, y, z it measures; then the term's own axis). The readings are
+    ``a`` there, so the zonal radius ``a`` is ``zonal_radius`` in FMI 3.0; the FMI 2.0
+    scalars are :func:`_sensor_scalars`'s."""
+    from ggins.physics import instrument, sensor
+    scalars = _sensor_scalars()
+    arrays = {}
+    for term, what, tail in (("bias", "bias", ()),
+                             *((t.name, t.what, t.tail) for t in instrument.TERMS[1:])):
+        names = tuple(p.name for p in sensor.PARAMETERS
+                      if p.name.startswith(term) and p.name[len(term):][:1].isdigit())
+        unit = scalars.group(names[0]).unit
+        axes = {"misalignment": "; then the angle towards the next axis and the one after",
+                "position": "; then the offset's body x, y, z"}.get(term, "")
+        arrays[term] = (names, f"{what} of each accelerometer [{unit}] (rows: triads 1-6, "
+                        f"columns: the axis x, y, z it measures{axes})", (6, 3, *tail))
+    for prefix, unit, what in sensor.KINEMATIC_GROUPS:
+        names = tuple(n for n in sensor.KINEMATIC_NAMES if n.split("_")[0] == prefix)
+        comps = ", ".join(n[-1] for n in names)
+        arrays[prefix] = (names, f"{what}, component ({comps}) [{unit}]; the value at the "
+                          "current time")
+    arrays["g"] = (sensor.GRAVITY_NAMES, "gravity (gravitation + centrifugal) at O by the "
+                   "sensor's field, ECEF (x, y, z) [m/s2]")
+    groups = tuple(dataclasses.replace(g, name="zonal_radius") if g.elements == ("a",) else g
+                   for g in _arrays(scalars, arrays))
+    return dataclasses.replace(scalars, groups=groups)
 
 
 SENSOR = _sensor_model()
