@@ -486,3 +486,34 @@ def test_the_benchmark_runs_and_reports_its_ratio():
     assert r["ratio_python_over_native"] == (r["python_in_process"]["us_cpu_per_sample"]
                                              / r["native_through_fmpy"]["us_cpu_per_sample"])
     assert r["native_through_fmpy"]["us_cpu_per_sample"] > 0
+
+
+@pytest.mark.slow           # wine and qemu start slowly (~25 s)
+def test_the_core_gives_the_same_bits_on_every_platform_that_runs_here(tmp_path):
+    """The core's readings of 4200 samples (every term on but quantisation, across the
+    noise's block boundary) on this machine and, where an emulator is installed, on
+    aarch64-linux (qemu) and x86_64-windows (wine). Linux (glibc's libm on both): the
+    same bytes. Windows: mingw's libm rounds exp, log, pow, sin and cos differently, so
+    ~30 % of the readings differ in their last bits, by at most a few ulps of 9.8 m/s²."""
+    from ggins.build import cc
+    host = cc.host_platform()
+    results = {}
+    for name in cc.PLATFORMS:
+        runner = cc.runner(name)
+        if name.endswith("darwin") or runner is None or cc.compiler(name) is None:
+            continue
+        exe = tmp_path / f"native_sensor_run_{name}{'.exe' if 'windows' in name else ''}"
+        cc.compile_program([ROOT / "tests" / "native_sensor_run.c", NATIVE / "ggsensor_core.c",
+                            NATIVE / "ggsensor_random.c"], exe, include_dirs=[NATIVE],
+                           platform=name)
+        out = tmp_path / f"{name}.bin"
+        env = dict(BARE_ENV, WINEDEBUG="-all", WINEPREFIX=str(tmp_path / "wine"))
+        done = subprocess.run([*runner, str(exe), "4200", str(out)], capture_output=True,
+                              text=True, timeout=900, env=env)
+        assert done.returncode == 0, (name, done.stderr[-2000:])
+        results[name] = np.fromfile(out, dtype=np.float64).reshape(-1, 21)
+    want = results.pop(host)
+    assert want.shape == (4200, 21) and np.all(np.isfinite(want))
+    for name, got in results.items():
+        s = ns.summary(want, got)
+        assert (s["equal"] == 1.0) if name.endswith("-linux") else (s["of_g"] <= 4), (name, s)
