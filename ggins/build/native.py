@@ -7,8 +7,12 @@ FMU is built the same way. For GGNavigator the C (``ggins/native/`` when install
 
 - the core, ``ggnav_core.c/.h``: the navigator, a mirror of ggins/nav/navigator.py;
 - the FMU model both FMI versions share, ``ggnav_fmu.h``, ``ggnav_fmu.c`` (lifecycle,
-  values, step) and ``ggnav_fmustate.c`` (FMU states and their serialization);
+  values, step) and ``ggnav_fmustate.c`` (FMU states and their serialization, the
+  bytes and SHA-256 trailer by ``ggfmu_blob.c``, which every native FMU shares);
 - one thin wrapper per FMI version, ``ggnav_fmi2.c`` and ``ggnav_fmi3.c``.
+
+GGAidedNavigator's (``ggaided_*``) and GGSensor's (``ggsensor_*``: its own core, numpy's
+random numbers, the FMU model and states) follow the same pattern.
 
 Generated here for each FMU: ``<prefix>_variables.h/.c`` from the variable table
 (ggins.fmi.variables: value references, names, start values) and ``<prefix>_build.h``
