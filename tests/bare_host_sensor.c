@@ -23,6 +23,11 @@
  *             were accepted (the checksum refuses every one).
  *   threads   four instances on four threads for N steps (default 500), each equal bit
  *             for bit to one run alone before (run it under ThreadSanitizer).
+ *   sequences N random API sequences of 60 calls each (lifecycle calls in any order,
+ *             random and hostile values: NaN, huge, zero steps, wrong times, states of
+ *             the sequence, serialized and corrupted); every call must return a
+ *             status (no crash, no sanitizer report) and an instance must always be
+ *             freed cleanly.
  *
  * Exit status 0 when every check passed, 1 otherwise (each failure printed), 2 on a
  * usage error.
@@ -51,6 +56,7 @@ static struct {
     fmi2EnterInitializationModeTYPE *enter_init;
     fmi2ExitInitializationModeTYPE *exit_init;
     fmi2TerminateTYPE *terminate;
+    fmi2ResetTYPE *reset;
     fmi2GetRealTYPE *get_real;
     fmi2SetRealTYPE *set_real;
     fmi2GetIntegerTYPE *get_integer;
@@ -447,6 +453,114 @@ static int mode_threads(long n)
     return 0;
 }
 
+/* --------------------------------------------------------------- sequences */
+
+static double hostile_value(unsigned long long x)
+{
+    static const double V[] = {0.0, -0.0, 1.0, -1.0, 1e-300, 1e300, -1e300, 0.01, 0.1,
+                               6378137.0, 7e6, 1e-6, 1e3};
+    switch (x % 4) {
+    case 0: return NAN;
+    case 1: return (x >> 8) & 1 ? INFINITY : -INFINITY;
+    case 2: return V[(x >> 8) % (sizeof V / sizeof V[0])];
+    default: return ((double)(x >> 11) / 9007199254740992.0 - 0.5) * 2e7;
+    }
+}
+
+static int mode_sequences(long n)
+{
+    static const fmi2Status VALID[] = {fmi2OK, fmi2Warning, fmi2Discard, fmi2Error};
+    long seq, call, bad = 0, steps = 0, restored = 0;
+    for (seq = 0; seq < n; seq++) {
+        env_t env;
+        fmi2Component c = instantiate("seq", &env);
+        fmi2FMUstate s[2] = {NULL, NULL};
+        fmi2Byte blob[4096];
+        size_t size = 0;
+        double u[NIN], o[NOUT], t = 0.0;
+        long k = 0;
+        if (!c)
+            return 1;
+        env.quiet = 1;
+        if (next_random() & 3)                /* most sequences start initialised */
+            CHECK(initialise(c, 0.1) == fmi2OK, "initialisation");
+        for (call = 0; call < 60; call++) {
+            unsigned long long x = next_random();
+            fmi2Status st = fmi2OK;
+            fmi2ValueReference vr = (fmi2ValueReference)((x >> 16) % (GGSENSOR_NSCALARS + 4));
+            double v = hostile_value(x >> 20);
+            int i;
+            size_t j;
+            switch (x % 16) {
+            case 0: st = F.setup(c, fmi2False, 0.0, (x >> 8) & 1 ? 0.0 : v, fmi2False, 0.0); break;
+            case 1: st = F.enter_init(c); break;
+            case 2: st = F.exit_init(c); break;
+            case 3:                           /* a parameter: hostile one time in four */
+                if ((x >> 8) & 3)
+                    v = vr == GGSENSOR_VR_dt ? H : vr == GGSENSOR_VR_L ? 0.2 : 1e-6;
+                st = F.set_real(c, &vr, 1, &v);
+                break;
+            case 4:
+                motion(k, u);
+                if ((x >> 8) & 1)
+                    u[(x >> 9) % NIN] = v;
+                st = F.set_real(c, vr_in, NIN, u);
+                break;
+            case 5: st = F.get_real(c, vr_out, NOUT, o); break;
+            case 6: st = F.do_step(c, t, (x >> 8) & 3 ? H : v, fmi2True);
+                if (st == fmi2OK) {
+                    t += H;
+                    k++;
+                    steps++;
+                }
+                break;
+            case 7: st = F.do_step(c, v, H, fmi2True); break;
+            case 8: st = F.get_state(c, &s[(x >> 8) & 1]); break;
+            case 9:
+                st = F.set_state(c, s[(x >> 8) & 1]);
+                restored += st == fmi2OK;
+                break;
+            case 10: st = F.free_state(c, &s[(x >> 8) & 1]); break;
+            case 11:
+                st = F.state_size(c, s[(x >> 8) & 1], &size);
+                if (st == fmi2OK && size <= sizeof blob) {
+                    st = F.serialize(c, s[(x >> 8) & 1], blob, size);
+                    if (st == fmi2OK && (x >> 9) & 1)
+                        blob[(x >> 10) % size] ^= (fmi2Byte)(1 + (x >> 30) % 255);
+                    if (st == fmi2OK)
+                        st = F.deserialize(c, blob, size, &s[(x >> 40) & 1]);
+                }
+                break;
+            case 12: st = F.reset(c); t = 0.0; k = 0; break;
+            case 13: st = F.terminate(c); break;
+            case 14: {
+                const fmi2ValueReference vs = GGSENSOR_NSCALARS, ve = GGSENSOR_NSCALARS + 1;
+                const fmi2Integer seed = (fmi2Integer)(x >> 33) - (1 << 29);
+                const char *earth = (x >> 8) & 1 ? "PointMass" : "Moon";
+                st = (x >> 9) & 1 ? F.set_integer(c, &vs, 1, &seed) : F.set_string(c, &ve, 1, &earth);
+                break;
+            }
+            default:
+                for (i = 0, j = 0; i < NIN; i++)
+                    u[i] = hostile_value(next_random());
+                (void)j;
+                st = F.set_real(c, vr_in, NIN, u);
+                break;
+            }
+            for (i = 0; i < 4 && st != VALID[i]; i++)
+                ;
+            if (i == 4) {
+                bad++;
+                CHECK(0, "sequence %ld call %ld (kind %llu): status %d", seq, call, x % 16, (int)st);
+            }
+        }
+        F.free_instance(c);                   /* with whatever states it still holds */
+    }
+    printf("bare_host_sensor: sequences: %ld of 60 calls, %ld steps taken, %ld states set, "
+           "%ld bad statuses\n", n, steps, restored, bad);
+    return 0;
+}
+
 /* -------------------------------------------------------------------- main */
 
 static int load(const char *fmu, host_lib *lib)
@@ -486,6 +600,7 @@ static int load(const char *fmu, host_lib *lib)
     FIND(enter_init, "fmi2EnterInitializationMode")
     FIND(exit_init, "fmi2ExitInitializationMode")
     FIND(terminate, "fmi2Terminate")
+    FIND(reset, "fmi2Reset")
     FIND(get_real, "fmi2GetReal")
     FIND(set_real, "fmi2SetReal")
     FIND(get_integer, "fmi2GetInteger")
@@ -511,8 +626,9 @@ int main(int argc, char **argv)
     host_lib lib;
     long n = argc > 3 ? strtol(argv[3], NULL, 10) : 500;
     if (argc < 3 || (strcmp(argv[2], "run") && strcmp(argv[2], "hostile")
-                     && strcmp(argv[2], "fuzz") && strcmp(argv[2], "threads"))) {
-        fprintf(stderr, "usage: %s FMU run|hostile|fuzz|threads [N]\n", argv[0]);
+                     && strcmp(argv[2], "fuzz") && strcmp(argv[2], "threads")
+                     && strcmp(argv[2], "sequences"))) {
+        fprintf(stderr, "usage: %s FMU run|hostile|fuzz|threads|sequences [N]\n", argv[0]);
         return 2;
     }
     if (!load(argv[1], &lib))
@@ -523,6 +639,8 @@ int main(int argc, char **argv)
         mode_hostile();
     else if (!strcmp(argv[2], "threads"))
         mode_threads(n);
+    else if (!strcmp(argv[2], "sequences"))
+        mode_sequences(n);
     else
         mode_fuzz(n);
     host_close(lib);

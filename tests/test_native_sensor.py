@@ -384,6 +384,15 @@ def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
     run_host(exe, fmu, "run", 300)
 
 
+def test_750_random_hostile_api_sequences_return_statuses_under_asan(bare_host):
+    """Calls in any order with hostile values (NaN, huge, wrong times and steps, states
+    of the sequence, serialized and corrupted): a status every time, no sanitizer report,
+    every instance freed with the states it holds."""
+    exe, fmu = bare_host("asan")
+    out = run_host(exe, fmu, "sequences", 750)
+    assert "750 of 60 calls" in out and ", 0 bad statuses" in out
+
+
 def test_fuzzed_state_blobs_are_all_refused_under_asan(bare_host):
     exe, fmu = bare_host("asan")
     tried, accepted = _fuzzed(run_host(exe, fmu, "fuzz", 10000))
