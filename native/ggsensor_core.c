@@ -23,7 +23,8 @@
 #define WGS84_EP2 (WGS84_E2 / (1.0 - WGS84_E2))
 #define G_NEWTON 6.67430e-11            /* m3/(kg s2), CODATA 2018 */
 #define PI 3.141592653589793238462643383279502884
-#define GM_PEAK 1.89                    /* a Gauss-Markov Allan deviation peaks at 1.89 Tc */
+#define GM_PEAK 1.89                    /* a Gauss-Markov Allan deviation peaks at ~1.89 Tc
+                                         * (ggins.physics.instrument._GM_PEAK) */
 #define QUATERNION_TOLERANCE 1e-6
 #define MIN_HEIGHT (-11000.0)           /* below the deepest ocean (~10.9 km) */
 #define POINT_MASS_RADIUS 6371e3
@@ -526,7 +527,11 @@ static void add_spec(uint64_t seed, int term, double sigma, double *values, int 
 /* The native FMU's parameter ranges (native/README.md): outside them no sample can be
  * finite (or the field model does not hold), so they are refused at the end of
  * initialisation, named, instead of every doStep blaming the inputs. Each on |value|,
- * every element of a block checked; `lo` is 0 where 0 is allowed. */
+ * every element of a block checked; `lo` is 0 where 0 is allowed. The bounds are
+ * chosen here (assumptions, not instrument data): decades beyond any Earth model
+ * (WGS-84 GM 3.986e14 m3/s2, a 6378137 m, J2 1.08e-3, NIMA TR8350.2) and any
+ * instrument error of docs/instrument.md, yet far from the overflow of the products a
+ * sample forms. */
 static const struct { int first, count; double lo, hi; const char *unit; } RANGES[] = {
     {GGS_DT, 1, 1e-6, 1e3, "s"},
     {GGS_L, 1, 1e-6, 1e3, "m"},
