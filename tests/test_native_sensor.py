@@ -526,3 +526,45 @@ def test_the_core_gives_the_same_bits_on_every_platform_that_runs_here(tmp_path)
     for name, got in results.items():
         s = ns.summary(want, got)
         assert (s["equal"] == 1.0) if name.endswith("-linux") else (s["of_g"] <= 4), (name, s)
+
+
+def test_the_fmi2_and_fmi3_fmus_refuse_each_others_states_and_continue_from_their_own(fmus):
+    """A state is of one build: the other FMI version refuses it (its build id differs);
+    its own FMU continues from it bit for bit (the states are freed by freeInstance)."""
+    import shutil
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+    opened = []
+    try:
+        for fmi in (2, 3):
+            md = read_model_description(str(fmus[fmi]))
+            where = extract(str(fmus[fmi]))
+            f = (FMU2Slave if fmi == 2 else FMU3Slave)(
+                guid=md.guid, unzipDirectory=where, modelIdentifier="GGSensor",
+                instanceName=f"s{fmi}")
+            f.instantiate()
+            if fmi == 2:
+                f.setupExperiment(startTime=0.0)
+                f.enterInitializationMode()
+            else:
+                f.enterInitializationMode(startTime=0.0)
+            f.exitInitializationMode()
+            opened.append((f, where, md))
+        (f2, _, md2), (f3, _, md3) = opened
+        a2 = [v.valueReference for v in md2.modelVariables if v.name == "a1_x"]
+        for k in range(3):
+            f2.doStep(currentCommunicationPoint=k * 0.01, communicationStepSize=0.01)
+        blob2 = f2.serializeFMUState(f2.getFMUState())
+        blob3 = f3.serializeFMUState(f3.getFMUState())
+        for f, blob in ((f3, blob2), (f2, blob3)):
+            with pytest.raises(Exception, match="status 3"):
+                f.deserializeFMUState(blob)
+        before = f2.getReal(a2)
+        f2.doStep(currentCommunicationPoint=0.03, communicationStepSize=0.01)
+        f2.setFMUState(f2.deserializeFMUState(blob2))
+        assert f2.getReal(a2) == before
+    finally:
+        for f, where, _ in opened:
+            f.freeInstance()
+            shutil.rmtree(where, ignore_errors=True)
