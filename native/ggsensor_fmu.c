@@ -274,12 +274,8 @@ static void evaluate(gs_instance *g)
     if (ggs_sample(s, g->v.t0 + (double)g->v.k * s->dt, g->v.in, NULL, r, gr, why,
                    sizeof why) != 0) {
         snprintf(g->bad, sizeof g->bad, "%s", why);
-        if (g->v.mode == GS_INITIALISING)
-            g->built = 0;
         return;
     }
-    if (g->v.mode == GS_INITIALISING)
-        g->built = 0;
     g->bad[0] = '\0';
     memcpy(g->out, r, sizeof r);
     memcpy(g->out + GGS_NREADINGS, gr, sizeof gr);

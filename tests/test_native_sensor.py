@@ -568,3 +568,31 @@ def test_the_fmi2_and_fmi3_fmus_refuse_each_others_states_and_continue_from_thei
         for f, where, _ in opened:
             f.freeInstance()
             shutil.rmtree(where, ignore_errors=True)
+
+
+def test_in_initialisation_mode_the_outputs_follow_the_parameters_set_so_far(fmus):
+    import shutil
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmus[2]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    where = extract(str(fmus[2]))
+    f = FMU2Slave(guid=md.guid, unzipDirectory=where, modelIdentifier="GGSensor",
+                  instanceName="init")
+    try:
+        f.instantiate()
+        f.setupExperiment(startTime=0.0)
+        f.enterInitializationMode()
+        at_rest = f.getReal([vr["a1_x"], vr["g_x"]])
+        assert all(math.isfinite(x) for x in at_rest) and abs(at_rest[1]) > 9.7   # g, equator
+        f.setReal([vr["bias1_x"]], [1.0])
+        assert f.getReal([vr["a1_x"]])[0] == at_rest[0] + 1.0      # a bias of exactly 1 m/s2
+        f.setReal([vr["L"]], [0.0])
+        assert all(math.isnan(x) for x in f.getReal([vr["a1_x"], vr["g_x"]]))   # Warning
+        f.setReal([vr["L"]], [0.1])
+        assert f.getReal([vr["a1_x"]])[0] == at_rest[0] + 1.0
+        f.exitInitializationMode()
+        f.terminate()
+    finally:
+        f.freeInstance()
+        shutil.rmtree(where, ignore_errors=True)
