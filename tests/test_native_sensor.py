@@ -596,3 +596,24 @@ def test_in_initialisation_mode_the_outputs_follow_the_parameters_set_so_far(fmu
     finally:
         f.freeInstance()
         shutil.rmtree(where, ignore_errors=True)
+
+
+def test_crash_sequences_1_to_3_in_an_fmi3_host_under_asan(fmus, tmp_path):
+    """The same sequences through the fmi3 calls, in a bare FMI 3.0 C host, the FMU's
+    library and the host under ASan, UBSan and LeakSanitizer (states left unfreed)."""
+    import zipfile
+    from ggins.build import cc, native
+    fmu = tmp_path / "fmu3"
+    with zipfile.ZipFile(fmus[3]) as z:
+        z.extractall(fmu)
+    src = fmu / "sources"
+    cc.compile_shared([src / u for u in native.compilation_units(3, "GGSensor")],
+                      fmu / native.binary_path(3, None, "GGSensor"), include_dirs=[src],
+                      extra_flags=(*native.EXTRA_FLAGS, *SANITIZE["asan"]))
+    exe = cc.compile_program([ROOT / "tests" / "bare_host3_sensor.c"], tmp_path / "host3",
+                             include_dirs=[src, ROOT / "tests"],
+                             extra_flags=(*SANITIZE["asan"], "-ldl"))
+    done = subprocess.run([str(exe), str(fmu)], env=BARE_ENV, capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0 and "bare_host3_sensor: ok" in done.stdout, \
+        done.stdout + done.stderr[-4000:]
