@@ -16,7 +16,7 @@
  */
 #include "ggaided_fmu.h"
 #include "ggaided_build.h"
-#include "gg_sha256.h"
+#include "ggfmu_blob.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -24,9 +24,6 @@
 #include <string.h>
 
 #define SNAPSHOT_TAG 0x47474e53u       /* marks a live snapshot of this library */
-#define FORMAT_VERSION 2u
-#define DIGEST_SIZE GG_SHA256_SIZE     /* SHA-256 */
-#define BYTE_ORDER_MARK 0x01020304u
 #define NS GGNAV_STATE_SIZE
 #define ND GGNAV_DECODED_SIZE
 #define ORDER GGNAV_ORDER
@@ -51,7 +48,7 @@ struct gg_snapshot {
  * then the filter's (AidedState) and the Boolean inputs. */
 enum { F_MODE, F_T0, F_PARAMETERS, F_INPUTS, F_K, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT,
        F_U, F_P, F_E, F_BIAS, F_F, F_B, F_STEPS, F_COUNTS, F_FLAGS, NFIELDS };
-static const struct { const char *name; char type; } FIELDS[NFIELDS] = {
+static const ggfmu_field FIELDS[NFIELDS] = {
     {"mode", 's'}, {"t0", 'f'}, {"parameters", 'f'}, {"inputs", 'f'}, {"k", 'i'}, {"h", 'f'},
     {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'}, {"start", 'f'}, {"report", 'f'}, {"u", 'f'},
     {"P", 'f'}, {"e", 'f'}, {"bias", 'f'}, {"F", 'f'}, {"B", 'f'}, {"steps", 'i'},
@@ -173,39 +170,7 @@ gg_status gg_free_state(gg_instance *g, const char *fn, gg_snapshot **state)
 
 /* ------------------------------------------------------------------ writer */
 
-typedef struct {
-    unsigned char *p;                         /* NULL: only count */
-    size_t pos;
-} writer;
-
-static void put(writer *w, const void *data, size_t n)
-{
-    if (w->p)
-        memcpy(w->p + w->pos, data, n);
-    w->pos += n;
-}
-
-static void put_u32(writer *w, uint32_t v) { put(w, &v, sizeof v); }
-
-static void put_text16(writer *w, const char *text)
-{
-    uint16_t n = (uint16_t)strlen(text);
-    put(w, &n, sizeof n);
-    put(w, text, n);
-}
-
-static void put_field(writer *w, int field, uint32_t count, const void *data)
-{
-    unsigned char name_len = (unsigned char)strlen(FIELDS[field].name);
-    char type = FIELDS[field].type;
-    put(w, &name_len, 1);
-    put(w, FIELDS[field].name, name_len);
-    put(w, &type, 1);
-    put_u32(w, count);
-    put(w, data, type == 's' ? count : 8u * count);
-}
-
-static void write_state(writer *w, const gg_snapshot *s)
+static void write_state(ggfmu_writer *w, const gg_snapshot *s)
 {
     const ggnav_state *nav = &s->nav.d.nav;
     const gga_dynamic *d = &s->nav.d;
@@ -213,44 +178,34 @@ static void write_state(writer *w, const gg_snapshot *s)
     const long long flags[GGAIDED_NBOOLEANS] = {s->flags[0], s->flags[1], s->flags[2]};
     const char *mode = gg_mode_name(s->mode);
     const int multistep = k >= ORDER, running = (s->mode & (GG_STEPPING | GG_TERMINATED)) != 0;
-    put(w, "GGINSFMU", 8);
-    put_u32(w, FORMAT_VERSION);
-    put_u32(w, BYTE_ORDER_MARK);
-    put_text16(w, GGAIDED_MODEL_IDENTIFIER);
-    put_text16(w, GGAIDED_BUILD_ID);
-    put_u32(w, NFIELDS);
-    put_field(w, F_MODE, (uint32_t)strlen(mode), mode);
-    put_field(w, F_T0, 1, &s->t0);
-    put_field(w, F_PARAMETERS, GGAIDED_NPARAMETERS, s->par);
-    put_field(w, F_INPUTS, GGAIDED_NINPUTS, s->in);
-    put_field(w, F_K, 1, &k);
-    put_field(w, F_H, k >= 1, &nav->h);
-    put_field(w, F_X, multistep ? NS : 0, nav->x);
-    put_field(w, F_LO, multistep ? NS : 0, nav->lo);
-    put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
-    put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
-    put_field(w, F_REPORT, NS, nav->report);
-    put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
-    put_field(w, F_P, running ? NF * NF : 0, d->P);
-    put_field(w, F_E, running ? NF : 0, d->e);
-    put_field(w, F_BIAS, running ? NB : 0, d->bias);
-    put_field(w, F_F, k >= 1 ? N * N : 0, d->F);
-    put_field(w, F_B, k >= 1 ? N * NB : 0, d->B);
-    put_field(w, F_STEPS, running ? 3 : 0, steps);
-    put_field(w, F_COUNTS, running ? 2 * GGA_NMEAS : 0, d->counts);
-    put_field(w, F_FLAGS, GGAIDED_NBOOLEANS, flags);
-    {
-        unsigned char digest[DIGEST_SIZE] = {0};
-        if (w->p)
-            gg_sha256(w->p, w->pos, digest);
-        put(w, digest, DIGEST_SIZE);          /* of every byte before it */
-    }
+    ggfmu_put_header(w, GGAIDED_MODEL_IDENTIFIER, GGAIDED_BUILD_ID, NFIELDS);
+    ggfmu_put_field(w, F_MODE, (uint32_t)strlen(mode), mode);
+    ggfmu_put_field(w, F_T0, 1, &s->t0);
+    ggfmu_put_field(w, F_PARAMETERS, GGAIDED_NPARAMETERS, s->par);
+    ggfmu_put_field(w, F_INPUTS, GGAIDED_NINPUTS, s->in);
+    ggfmu_put_field(w, F_K, 1, &k);
+    ggfmu_put_field(w, F_H, k >= 1, &nav->h);
+    ggfmu_put_field(w, F_X, multistep ? NS : 0, nav->x);
+    ggfmu_put_field(w, F_LO, multistep ? NS : 0, nav->lo);
+    ggfmu_put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
+    ggfmu_put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
+    ggfmu_put_field(w, F_REPORT, NS, nav->report);
+    ggfmu_put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
+    ggfmu_put_field(w, F_P, running ? NF * NF : 0, d->P);
+    ggfmu_put_field(w, F_E, running ? NF : 0, d->e);
+    ggfmu_put_field(w, F_BIAS, running ? NB : 0, d->bias);
+    ggfmu_put_field(w, F_F, k >= 1 ? N * N : 0, d->F);
+    ggfmu_put_field(w, F_B, k >= 1 ? N * NB : 0, d->B);
+    ggfmu_put_field(w, F_STEPS, running ? 3 : 0, steps);
+    ggfmu_put_field(w, F_COUNTS, running ? 2 * GGA_NMEAS : 0, d->counts);
+    ggfmu_put_field(w, F_FLAGS, GGAIDED_NBOOLEANS, flags);
+    ggfmu_put_digest(w);                      /* of every byte before it */
 }
 
 gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *state,
                              size_t *size)
 {
-    writer w = {NULL, 0};
+    ggfmu_writer w = {NULL, 0, FIELDS};
     if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
         return GG_ERROR;
     if (!size)
@@ -263,7 +218,7 @@ gg_status gg_serialized_size(gg_instance *g, const char *fn, const gg_snapshot *
 gg_status gg_serialize(gg_instance *g, const char *fn, const gg_snapshot *state,
                        unsigned char *bytes, size_t size)
 {
-    writer w = {NULL, 0};
+    ggfmu_writer w = {NULL, 0, FIELDS};
     if (!gg_allowed(g, fn, GG_ANY_STATE) || !valid_snapshot(g, fn, state))
         return GG_ERROR;
     write_state(&w, state);
@@ -281,104 +236,17 @@ gg_status gg_serialize(gg_instance *g, const char *fn, const gg_snapshot *state,
 
 /* ------------------------------------------------------------------ reader */
 
-typedef struct {
-    const unsigned char *p;
-    size_t size, pos;
-    char why[512];                            /* the first problem found */
-} reader;
-
-static int fail(reader *r, const char *format, const char *arg)
-{
-    if (!r->why[0])
-        snprintf(r->why, sizeof r->why, format, arg);
-    return 0;
-}
-
-static int take(reader *r, void *dst, size_t n, const char *what)
-{
-    if (n > r->size - r->pos)
-        return fail(r, "truncated in %s", what);
-    memcpy(dst, r->p + r->pos, n);
-    r->pos += n;
-    return 1;
-}
-
-static int expect_text16(reader *r, const char *want, const char *what, int is_model)
-{
-    uint16_t n;
-    char got[80];
-    if (!take(r, &n, sizeof n, what))
-        return 0;
-    if (n > r->size - r->pos)
-        return fail(r, "truncated in %s", what);
-    if (n != strlen(want) || memcmp(r->p + r->pos, want, n) != 0) {
-        size_t shown = n < sizeof got - 1 ? n : sizeof got - 1;
-        size_t i;
-        for (i = 0; i < shown; i++) {
-            unsigned char c = r->p[r->pos + i];
-            got[i] = c >= 32 && c < 127 ? (char)c : '?';
-        }
-        got[shown] = '\0';
-        if (is_model)
-            return fail(r, "it is a state of model \"%s\", not " GGAIDED_MODEL_IDENTIFIER, got);
-        return fail(r, "it is a state of build \"%s\" of " GGAIDED_MODEL_IDENTIFIER
-                    "; this FMU is build " GGAIDED_BUILD_ID, got);
-    }
-    r->pos += n;
-    return 1;
-}
-
-/* One field: its name and type must be the schema's; returns its data and count. */
-static int read_field(reader *r, int field, uint32_t *count, const unsigned char **data)
-{
-    const char *name = FIELDS[field].name;
-    unsigned char name_len;
-    char type;
-    size_t bytes;
-    if (!take(r, &name_len, 1, name))
-        return 0;
-    if (name_len != strlen(name) || name_len > r->size - r->pos
-        || memcmp(r->p + r->pos, name, name_len) != 0)
-        return fail(r, "expected the field \"%s\" here", name);
-    r->pos += name_len;
-    if (!take(r, &type, 1, name) || !take(r, count, sizeof *count, name))
-        return 0;
-    if (type != FIELDS[field].type)
-        return fail(r, "the field \"%s\" has the wrong type", name);
-    bytes = type == 's' ? *count : 8u * (size_t)*count;
-    if ((type != 's' && *count > (r->size - r->pos) / 8u) || bytes > r->size - r->pos)
-        return fail(r, "truncated, or the field \"%s\" declares more data than follows", name);
-    *data = r->p + r->pos;
-    r->pos += bytes;
-    return 1;
-}
-
-/* Copy n doubles of a field that must hold exactly n, all finite if asked. */
-static int get_doubles(reader *r, int field, uint32_t count, const unsigned char *data,
-                       double *dst, uint32_t n, int finite)
-{
-    uint32_t i;
-    if (count != n)
-        return fail(r, "the field \"%s\" has the wrong number of values", FIELDS[field].name);
-    if (n)
-        memcpy(dst, data, 8u * (size_t)n);
-    for (i = 0; finite && i < n; i++)
-        if (!isfinite(dst[i]))
-            return fail(r, "the field \"%s\" holds a non-finite number", FIELDS[field].name);
-    return 1;
-}
-
 /* The Boolean inputs: three of 0 or 1. */
-static int read_flags(reader *r, uint32_t count, const unsigned char *data, int flags[])
+static int read_flags(ggfmu_reader *r, uint32_t count, const unsigned char *data, int flags[])
 {
     long long v[GGAIDED_NBOOLEANS];
     int i;
     if (count != GGAIDED_NBOOLEANS)
-        return fail(r, "%s", "the field \"flags\" must hold the 3 Boolean inputs");
+        return ggfmu_fail(r, "%s", "the field \"flags\" must hold the 3 Boolean inputs");
     memcpy(v, data, sizeof v);
     for (i = 0; i < GGAIDED_NBOOLEANS; i++) {
         if (v[i] != 0 && v[i] != 1)
-            return fail(r, "%s", "a Boolean input other than 0 and 1");
+            return ggfmu_fail(r, "%s", "a Boolean input other than 0 and 1");
         flags[i] = (int)v[i];
     }
     return 1;
@@ -417,7 +285,7 @@ static int semidefinite(const double P[NF][NF])
  * initial one's are; the estimate fed back; the biases inside any accelerometer's; the
  * linearisation of the navigator's structure and bounded; the step counters those of
  * the step and the filter interval; the counts those of the sensors used. */
-static int read_filter(reader *r, gga_state *a, const uint32_t count[NFIELDS],
+static int read_filter(ggfmu_reader *r, gga_state *a, const uint32_t count[NFIELDS],
                        const unsigned char *const data[NFIELDS])
 {
     /* Bounds on the 1-sigma per block (dr, dv, dg, phi, dw, bf, then bs and ba as a
@@ -428,49 +296,49 @@ static int read_filter(reader *r, gga_state *a, const uint32_t count[NFIELDS],
     const long long k = d->nav.k;
     long long steps[3], counts[2 * GGA_NMEAS], every = 0;
     int i, j, m;
-    if (!get_doubles(r, F_P, count[F_P], data[F_P], &d->P[0][0], NF * NF, 1)
-        || !get_doubles(r, F_E, count[F_E], data[F_E], d->e, NF, 1)
-        || !get_doubles(r, F_BIAS, count[F_BIAS], data[F_BIAS], d->bias, NB, 1)
-        || !get_doubles(r, F_F, count[F_F], data[F_F], &d->F[0][0], k >= 1 ? N * N : 0, 1)
-        || !get_doubles(r, F_B, count[F_B], data[F_B], &d->B[0][0], k >= 1 ? N * NB : 0, 1))
+    if (!ggfmu_get_doubles(r, F_P, count[F_P], data[F_P], &d->P[0][0], NF * NF, 1)
+        || !ggfmu_get_doubles(r, F_E, count[F_E], data[F_E], d->e, NF, 1)
+        || !ggfmu_get_doubles(r, F_BIAS, count[F_BIAS], data[F_BIAS], d->bias, NB, 1)
+        || !ggfmu_get_doubles(r, F_F, count[F_F], data[F_F], &d->F[0][0], k >= 1 ? N * N : 0, 1)
+        || !ggfmu_get_doubles(r, F_B, count[F_B], data[F_B], &d->B[0][0], k >= 1 ? N * NB : 0, 1))
         return 0;
     for (i = 0; i < NF; i++) {
         const double bound = i < 18 ? BOUND[i / 3] : i < N ? reading_bias / L : 1e4;
         for (j = 0; j < i; j++)
             if (d->P[i][j] != d->P[j][i])
-                return fail(r, "%s", "the covariance P is not symmetric");
+                return ggfmu_fail(r, "%s", "the covariance P is not symmetric");
         if (!(d->P[i][i] <= bound * bound))
-            return fail(r, "%s", "a variance of P above its bound (docs/fmu_state.md)");
+            return ggfmu_fail(r, "%s", "a variance of P above its bound (docs/fmu_state.md)");
         if (a->P0[i][i] > 0.0 && !(d->P[i][i] > 0.0))
-            return fail(r, "%s", "a variance of P is zero (or negative) where the initial P "
+            return ggfmu_fail(r, "%s", "a variance of P is zero (or negative) where the initial P "
                         "is not");
     }
     if (!semidefinite((const double (*)[NF])d->P))
-        return fail(r, "%s", "the covariance P is not positive semi-definite");
+        return ggfmu_fail(r, "%s", "the covariance P is not positive semi-definite");
     for (i = 0; i < N; i++)
         if (d->e[i] != 0.0)
-            return fail(r, "%s", "a filter estimate that the closed loop has not fed back");
+            return ggfmu_fail(r, "%s", "a filter estimate that the closed loop has not fed back");
     if (!(fabs(d->e[N]) <= 1e4))
-        return fail(r, "%s", "a baro bias estimate above 1e4 m");
+        return ggfmu_fail(r, "%s", "a baro bias estimate above 1e4 m");
     for (i = 0; i < NB; i++)
         if (!(fabs(d->bias[i]) <= (i < 3 ? reading_bias : reading_bias / L)))
-            return fail(r, "%s", "a decoded-sample bias beyond any accelerometer's");
+            return ggfmu_fail(r, "%s", "a decoded-sample bias beyond any accelerometer's");
     if (k >= 1) {
         for (i = 0; i < N; i++)
             for (j = 0; j < N; j++) {
                 const double want = i >= NN ? 0.0 : j >= NN ? d->B[i][j - NN] : d->F[i][j];
                 if (!(fabs(d->F[i][j]) <= 1e7) || d->F[i][j] != want)
-                    return fail(r, "%s", "a linearisation F that is not of the navigator's "
+                    return ggfmu_fail(r, "%s", "a linearisation F that is not of the navigator's "
                                 "error model (its bias rows and columns) or out of bounds");
             }
         for (i = 0; i < N; i++)
             for (j = 0; j < NB; j++)
                 if (!(fabs(d->B[i][j]) <= 1e7) || (i >= NN && d->B[i][j] != 0.0))
-                    return fail(r, "%s", "a noise matrix B that is not of the navigator's "
+                    return ggfmu_fail(r, "%s", "a noise matrix B that is not of the navigator's "
                                 "error model or out of bounds");
     }
     if (count[F_STEPS] != 3 || count[F_COUNTS] != 2 * GGA_NMEAS)
-        return fail(r, "%s", "the filter's step counters or measurement counts are missing");
+        return ggfmu_fail(r, "%s", "the filter's step counters or measurement counts are missing");
     memcpy(steps, data[F_STEPS], sizeof steps);
     memcpy(counts, data[F_COUNTS], sizeof counts);
     if (k >= 1) {                      /* gga_step's filter interval in steps */
@@ -480,12 +348,12 @@ static int read_filter(reader *r, gga_state *a, const uint32_t count[NFIELDS],
     if (k == 0 ? (steps[0] || steps[1] || steps[2])
                : !(steps[2] == every && steps[0] >= 0 && steps[0] <= k - 1
                    && k - steps[0] <= every && steps[1] >= steps[0] && steps[1] <= k))
-        return fail(r, "%s", "the filter's step counters are not those of its step and "
+        return ggfmu_fail(r, "%s", "the filter's step counters are not those of its step and "
                     "filter interval");
     for (m = 0; m < GGA_NMEAS; m++)
         for (i = 0; i < 2; i++)
             if (counts[2 * m + i] < 0 || counts[2 * m + i] > k || (!a->used[m] && counts[2 * m + i]))
-                return fail(r, "%s", "measurement counts out of range, or of a sensor not used");
+                return ggfmu_fail(r, "%s", "measurement counts out of range, or of a sensor not used");
     d->k_lin = steps[0];
     d->k_P = steps[1];
     d->every = steps[2];
@@ -504,50 +372,17 @@ static int read_filter(reader *r, gga_state *a, const uint32_t count[NFIELDS],
     return 1;
 }
 
-static int read_state(reader *r, gg_snapshot *s)
+static int read_state(ggfmu_reader *r, gg_snapshot *s)
 {
     static const int MODES[] = {GG_INSTANTIATED, GG_INITIALISING, GG_STEPPING, GG_TERMINATED};
-    uint32_t u, count[NFIELDS], i;
+    uint32_t count[NFIELDS], i;
     const unsigned char *data[NFIELDS];
     ggnav_state *nav = &s->nav.d.nav;
-    char magic[8], why[256], num[16];
+    char why[256];
     long long k;
     int f, m, running, multistep;
-    unsigned char digest[DIGEST_SIZE];
-    /* Integrity first: the digest of everything before it. It catches accidental
-     * corruption, not forgery (anyone can recompute it): the checks below do that. */
-    if (r->size < DIGEST_SIZE)
-        return fail(r, "%s", "truncated: shorter than its SHA-256 checksum");
-    r->size -= DIGEST_SIZE;
-    gg_sha256(r->p, r->size, digest);
-    if (memcmp(digest, r->p + r->size, DIGEST_SIZE) != 0)
-        return fail(r, "%s", "its SHA-256 checksum does not match: corrupted, truncated or "
-                    "edited");
-    if (!take(r, magic, 8, "the magic") || memcmp(magic, "GGINSFMU", 8) != 0)
-        return fail(r, "%s", "not a ggins FMU state (no GGINSFMU magic)");
-    if (!take(r, &u, 4, "the version"))
+    if (!ggfmu_read(r, NFIELDS, count, data))      /* the digest, the header, the schema */
         return 0;
-    if (u != FORMAT_VERSION) {
-        snprintf(num, sizeof num, "%lu", (unsigned long)u);
-        return fail(r, "format version %s; this FMU reads version 2", num);
-    }
-    if (!take(r, &u, 4, "the byte-order mark"))
-        return 0;
-    if (u != BYTE_ORDER_MARK)
-        return fail(r, "%s", u == 0x04030201u ? "written on a machine of the other byte order"
-                                              : "corrupt byte-order mark");
-    if (!expect_text16(r, GGAIDED_MODEL_IDENTIFIER, "the model", 1)
-        || !expect_text16(r, GGAIDED_BUILD_ID, "the build", 0))
-        return 0;
-    if (!take(r, &u, 4, "the field count"))
-        return 0;
-    if (u != NFIELDS)
-        return fail(r, "%s", "the wrong number of fields");
-    for (f = 0; f < NFIELDS; f++)
-        if (!read_field(r, f, &count[f], &data[f]))
-            return 0;
-    if (r->pos != r->size)
-        return fail(r, "%s", "bytes follow the last field");
 
     s->mode = 0;
     for (m = 0; m < 4; m++) {
@@ -556,61 +391,61 @@ static int read_state(reader *r, gg_snapshot *s)
             s->mode = MODES[m];
     }
     if (!s->mode)
-        return fail(r, "%s", "unknown mode");
+        return ggfmu_fail(r, "%s", "unknown mode");
     running = (s->mode & (GG_STEPPING | GG_TERMINATED)) != 0;
-    if (!get_doubles(r, F_T0, count[F_T0], data[F_T0], &s->t0, 1, 1)
-        || !get_doubles(r, F_PARAMETERS, count[F_PARAMETERS], data[F_PARAMETERS], s->par,
+    if (!ggfmu_get_doubles(r, F_T0, count[F_T0], data[F_T0], &s->t0, 1, 1)
+        || !ggfmu_get_doubles(r, F_PARAMETERS, count[F_PARAMETERS], data[F_PARAMETERS], s->par,
                         GGAIDED_NPARAMETERS, running)
-        || !get_doubles(r, F_INPUTS, count[F_INPUTS], data[F_INPUTS], s->in, GGAIDED_NINPUTS, 0))
+        || !ggfmu_get_doubles(r, F_INPUTS, count[F_INPUTS], data[F_INPUTS], s->in, GGAIDED_NINPUTS, 0))
         return 0;
     if (count[F_K] != 1)
-        return fail(r, "%s", "the field \"k\" must hold one value");
+        return ggfmu_fail(r, "%s", "the field \"k\" must hold one value");
     memcpy(&k, data[F_K], 8);
     if (k < 0 || (!running && k != 0) || k > (1LL << 53))
-        return fail(r, "%s", "the sample count k is out of range for the mode");
+        return ggfmu_fail(r, "%s", "the sample count k is out of range for the mode");
     multistep = k >= ORDER;
     memset(&s->nav, 0, sizeof s->nav);
     if (running) {
         gga_settings set;
         if (gg_parameter_problem(s->par, why, sizeof why) != 0)
-            return fail(r, "its parameters are invalid: %s", why);
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
         gg_settings(s->par, &set);
         if (gga_init(&s->nav, s->par, &set, why, sizeof why) != 0)
-            return fail(r, "its parameters are invalid: %s", why);
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
     }
     nav->k = k;
-    if (!get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
-        || !get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
-        || !get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
-        || !get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
+    if (!ggfmu_get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
+        || !ggfmu_get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
                         multistep ? ORDER * NS : 0, 1)
-        || !get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
+        || !ggfmu_get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
                         multistep ? 0 : (uint32_t)(k * ND), 1)
-        || !get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
-        || !get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
+        || !ggfmu_get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
+        || !ggfmu_get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
         return 0;
     if (k >= 1 && !(nav->h > 0.0))
-        return fail(r, "%s", "the step h must be positive");
+        return ggfmu_fail(r, "%s", "the step h must be positive");
     if (!read_flags(r, count[F_FLAGS], data[F_FLAGS], s->flags))
         return 0;
     if (running) {
         double out[GGAIDED_NOUTPUTS];
         if (!ggnav_consistent(nav))
-            return fail(r, "%s", "its report is not what its own samples, committed state "
+            return ggfmu_fail(r, "%s", "its report is not what its own samples, committed state "
                         "and history give");
         if (!isfinite(s->t0 + ggnav_time(nav)))
-            return fail(r, "%s", "its time is not finite");
+            return ggfmu_fail(r, "%s", "its time is not finite");
         if (!read_filter(r, &s->nav, count, data))
             return 0;
         if (!gg_outputs_of(&s->nav, out, why, sizeof why))
-            return fail(r, "its outputs are not finite (%s)", why);
+            return ggfmu_fail(r, "its outputs are not finite (%s)", why);
     } else {
         for (i = 0; i < NS; i++)              /* before initialization there is no navigator */
             if (nav->report[i] != 0.0)
-                return fail(r, "%s", "a navigator report in a state before initialization");
+                return ggfmu_fail(r, "%s", "a navigator report in a state before initialization");
         for (f = F_P; f <= F_COUNTS; f++)
             if (count[f] != 0)
-                return fail(r, "a filter field (\"%s\") in a state before initialization",
+                return ggfmu_fail(r, "a filter field (\"%s\") in a state before initialization",
                             FIELDS[f].name);
         memset(&s->nav, 0, sizeof s->nav);
     }
@@ -620,7 +455,7 @@ static int read_state(reader *r, gg_snapshot *s)
 gg_status gg_deserialize(gg_instance *g, const char *fn, const unsigned char *bytes, size_t size,
                          gg_snapshot **state)
 {
-    reader r;
+    ggfmu_reader r;
     gg_snapshot s;
     if (!gg_allowed(g, fn, GG_ANY_STATE))
         return GG_ERROR;
@@ -631,6 +466,9 @@ gg_status gg_deserialize(gg_instance *g, const char *fn, const unsigned char *by
     memset(&r, 0, sizeof r);
     r.p = bytes;
     r.size = size;
+    r.fields = FIELDS;
+    r.model = GGAIDED_MODEL_IDENTIFIER;
+    r.build = GGAIDED_BUILD_ID;
     memset(&s, 0, sizeof s);
     if (!read_state(&r, &s)) {
         gg_log(g, GG_ERROR, "%s: the serialized FMU state is refused (%lu bytes): %s; nothing "
