@@ -282,17 +282,15 @@ def discretise(F, B, Q_u, dt, constants=0):
 
     ``constants``: the last states are random constants (their rows of F and B are zero,
     as for CAL): Van Loan's method on the others, then their columns of Φ from
-    exp([[F₁₁, F₁₂], [0, 0]] dt), exact and half the size of the whole Van Loan matrix;
+    exp(F dt) = exp([[F₁₁, F₁₂], [0, 0]] dt), exact and half the size of the whole Van Loan matrix;
     they gather no noise."""
     if constants:
         m = len(F) - constants
         if np.any(F[m:]) or np.any(B[m:]):
             raise ValueError("discretise: the constant states must have zero rows of F and B")
         Phi1, Q1 = discretise(F[:m, :m], B[:m], Q_u, dt)
-        A = np.zeros_like(F)
-        A[:m] = F[:m]
         Phi, Qd = np.eye(len(F)), np.zeros_like(F)
-        Phi[:m, :m], Phi[:m, m:], Qd[:m, :m] = Phi1, expm(A * dt)[:m, m:], Q1
+        Phi[:m, :m], Phi[:m, m:], Qd[:m, :m] = Phi1, expm(F * dt)[:m, m:], Q1
         return Phi, Qd
     n = len(F)
     M = np.zeros((2 * n, 2 * n))
