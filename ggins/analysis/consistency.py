@@ -17,6 +17,7 @@ the filter's calibration prior too, and the true calibration state vec(W) = vec(
 comes from the truth's instrument (``error_model.calibration_state``).
 
     ggins consistency SCENARIO --runs N [--duration S] [--plot DIR] [--json FILE|-]
+                      [--instrument NAME] [--at T1,T2]
 """
 from __future__ import annotations
 
