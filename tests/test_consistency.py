@@ -118,3 +118,26 @@ def test_a_preset_replaces_the_instrument_and_tunes_the_filter():
     assert f.calibration and f.noise_psd is None and f.resolution is None
     paper = with_instrument(sc, preset_errors("paper")).aiding.filter
     assert not paper.calibration and paper.bias_sigma == pytest.approx(1e-10)
+
+
+def test_a_run_whose_filter_gives_out_ends_there_when_asked(monkeypatch):
+    """keep_going: a step the aided navigator refuses (a filter that lost lock) ends the
+    run with what was recorded and says why; without it, the error is raised."""
+    from ggins.analysis import consistency
+    from ggins.nav.aided import AidedNavigator
+    step = AidedNavigator.step
+
+    def failing(self, readings, h, aiding=None, *a):
+        if self.nav.get_state().k >= 150:
+            raise ValueError("solve: singular or non-finite matrix")
+        return step(self, readings, h, *((aiding,) if aiding is not None else ()))
+
+    monkeypatch.setattr(AidedNavigator, "step", failing)
+    sc = load("aided_flight")
+    with pytest.raises(ValueError, match="singular"):
+        consistency.run(sc, duration=2.0, record_every=10)
+    r = consistency.run(sc, duration=2.0, record_every=10, free=True, keep_going=True,
+                        log=lambda msg: None)
+    assert r.t[-1] == pytest.approx(1.5) and len(r.error) == len(r.free) == 16
+    assert "stopped at t = 1.5 s" in r.stopped and "STOPPED EARLY" in consistency.summary(r)
+    assert list(consistency.errors_at(r, [1.0, 2.0])) == [1.0]     # 2 s is after the end

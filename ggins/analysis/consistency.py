@@ -117,7 +117,8 @@ class AidedRun:
     counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step;
     calibration, calibration_estimate, calibration_sigma (36,): with the CAL block, the
     true vec(W), the filter's estimate and 1-σ at the end (else None); specific_force
-    (3,): the mean decoded f_O over the run [m/s², body axes].
+    (3,): the mean decoded f_O over the run [m/s², body axes]; stopped: why the run ended
+    early (``run(keep_going=True)``), else None.
     """
     t: np.ndarray
     truth: np.ndarray
@@ -136,6 +137,7 @@ class AidedRun:
     calibration_estimate: np.ndarray | None = None
     calibration_sigma: np.ndarray | None = None
     specific_force: np.ndarray | None = None
+    stopped: str | None = None
 
     def nees(self, block):
         """NEES (m,) of a block of the filter state (a BLOCKS name or a slice)."""
@@ -163,7 +165,7 @@ def _report(outputs):
 
 
 def run(scenario, *, duration=None, seed=None, record_every=None, free=False, log=None,
-        progress=None):
+        progress=None, keep_going=False):
     """An aided run of ``scenario`` (a ggins.master.scenario.Scenario with an [aiding] section).
 
     seed None: the scenario as written ([initial_errors], its biases and seeds).
@@ -171,7 +173,10 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     prior (in place of the scenario's), reading noise seed and aiding seed derived
     from s. progress: called as progress(seconds) with the simulated seconds done
     since its last call, every _PROGRESS_EVERY steps (the free-inertial run beside it
-    counts too). Returns an AidedRun.
+    counts too). keep_going: when the aided navigator refuses a step (its state or
+    covariance no longer finite: a filter that has lost lock), end the run there and
+    return what was recorded (``AidedRun.stopped`` says why) instead of raising.
+    Returns an AidedRun.
     """
     import time
 
@@ -240,6 +245,7 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     record(0, 0, stream.at(0)[1])
     seen_gnss = False
     f_sum = np.zeros(3)
+    stopped = None
     t0 = time.perf_counter()
     for k in range(n):
         readings, state = stream.at(k)
@@ -247,7 +253,16 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
             f_sum += aided._D[0:3] @ readings
         sample = sensors.at(k, state)
         seen_gnss |= sample.gnss_valid
-        aided.step(readings.tolist(), h, sample)
+        try:
+            aided.step(readings.tolist(), h, sample)
+        except ValueError as exc:
+            if not keep_going:
+                raise
+            stopped = f"the aided navigator stopped at t = {k * h:g} s: {exc}"
+            (log or _LOG.warning)(stopped)
+            n, m = k, k // every + 1
+            out = {key: v[:m] for key, v in out.items()}
+            break
         if (k + 1) % every == 0:
             i = (k + 1) // every
             record(i, k + 1, stream.at(k + 1)[1])
@@ -277,7 +292,7 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
                     out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost,
-                    true_cal, cal_est, cal_sig, f_sum / max(1, -(-n // every)))
+                    true_cal, cal_est, cal_sig, f_sum / max(1, -(-n // every)), stopped)
 
 
 def with_instrument(scenario, errors):
@@ -314,6 +329,8 @@ def errors_at(r: AidedRun, times) -> dict:
     (AT_CHANNELS; r_h, v_h: the horizontal norm and √(σ_n² + σ_e²))."""
     out = {}
     for t in times:
+        if t > r.t[-1] + 0.5 * (r.t[1] - r.t[0] if len(r.t) > 1 else 0.0):
+            continue                                 # after a run that stopped early
         i = int(np.argmin(np.abs(r.t - t)))
         row = {}
         for name in ("r", "v", "att"):
@@ -600,7 +617,7 @@ def run_to_json(r: AidedRun, name: str, outages=()) -> dict:
         for j, ax in enumerate(_AXES):
             channels[f"{cname}_{ax}"] = {"unit": unit, "peak": float(np.abs(e[:, j]).max()),
                                          "final": float(e[-1, j]), "final_sigma": float(s[-1, j])}
-    return {"scenario": name, "runs": 1, "duration_s": float(r.t[-1]),
+    return {"scenario": name, "runs": 1, "duration_s": float(r.t[-1]), "stopped": r.stopped,
             "outages_s": [[float(a), float(b)] for a, b in outages],
             "nees_time_mean": {b: {"states": 3, "value": float(r.nees(b)[1:].mean())}
                                for b in BLOCKS},
@@ -677,7 +694,8 @@ def summary(r: AidedRun, outages=()) -> str:
     lines = [f"aided run: {r.t[-1]:g} s; aided {r.us_per_step:.1f} µs/step"
              + (f", free-inertial {r.free_us_per_step:.1f} µs/step (ratio "
                 f"{r.us_per_step / r.free_us_per_step:.2f})" if r.free_us_per_step else ""),
-             f"measurements accepted/refused: {r.counts}"]
+             f"measurements accepted/refused: {r.counts}"] \
+        + ([f"STOPPED EARLY: {r.stopped}"] if r.stopped else [])
     out = np.zeros(len(r.t), bool)
     for a, b in outages:
         out |= (r.t >= a) & (r.t < b)

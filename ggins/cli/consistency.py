@@ -115,7 +115,7 @@ def _main(args) -> int:
             bar = tqdm(total=sc.duration, desc=sc.name, bar_format=PROGRESS_FORMAT,
                        delay=PROGRESS_DELAY, file=sys.stderr)
         try:
-            r = run(sc, free=True, progress=bar.update if bar else None)
+            r = run(sc, free=True, progress=bar.update if bar else None, keep_going=True)
         finally:
             if bar is not None:
                 bar.close()
