@@ -195,11 +195,12 @@ def test_invalid_parameters_are_refused_naming_them(core, change, name):
     ({"anomaly5_mass": 1e12, "anomaly5_depth": 1e7}, "anomaly5_depth"),
 ])
 def test_parameters_that_can_never_give_a_finite_sample_are_refused(core, change, name):
-    """The native ranges (native/README.md): named, where the Python sensor builds."""
+    """The ranges (native/README.md; sensor.PARAMETER_RANGES): named by both sensors."""
     p = {**sn.DEFAULTS, **change}
     with pytest.raises(ValueError, match=f"parameter {name} = .*native FMU's range"):
         ns.CSensor(core, p)
-    sn.build(p)
+    with pytest.raises(ValueError, match=f"parameter {name} = "):
+        sn.build(p)
 
 
 def test_unusable_inputs_are_refused_with_the_pythons_message(core):

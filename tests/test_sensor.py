@@ -433,3 +433,41 @@ def test_default_fmu_reads_the_rest_state_at_the_equator(sensor):
     assert abs(np.linalg.norm(g) - 9.780) < 1e-2 and g[0] < 0           # m/s², down is -x
     assert np.abs(np.array(y[:18]).reshape(6, 3) + g).max() < 1e-6     # at rest: f = -g
     assert sensor.step(0.0) == OK and not sensor.messages(1)
+
+
+# ------------------------------------------------------------------ parameter ranges
+@pytest.mark.parametrize("name, value", [
+    ("L", 1e-300), ("dt", 1e4), ("bias3_y", -1e4), ("scale_factor2_z", 2.0),
+    ("misalignment1_x_y", -3.0), ("position6_z_x", 1e4), ("flicker_tau2", 0.0),
+    ("mu", 1e20), ("J3", 2.0), ("omega_e", 1.0), ("random_walk", 1e9)])
+def test_a_parameter_no_sample_could_survive_is_refused_by_name(name, value):
+    from ggins.physics import sensor
+    assert sensor.parameter_problem(dict(sensor.DEFAULTS)) is None
+    with pytest.raises(ValueError, match=rf"parameter {name} = .*must be in"):
+        sensor.build({name: value})
+
+
+def test_a_buried_mass_out_of_range_is_refused_only_when_it_is_there():
+    from ggins.physics import sensor
+    sensor.build({"anomaly2_depth": 1e7})                   # no mass: nothing there
+    with pytest.raises(ValueError, match="parameter anomaly2_depth = 10000000.0 m: must be <= 1000000.0 m"):
+        sensor.build({"anomaly2_mass": 1e12, "anomaly2_depth": 1e7})
+    with pytest.raises(ValueError, match="parameter anomaly2_mass"):
+        sensor.build({"anomaly2_mass": 1e23})
+
+
+def test_the_python_and_native_sensor_hold_one_range_table():
+    """The C's RANGES rows, read from its source, are the Python table's, in order."""
+    import re
+    from ggins.build.native import native_dir
+    from ggins.physics import sensor
+    c = (native_dir() / "ggsensor_core.c").read_text()
+    body = c.split("RANGES[] = {", 1)[1].split("};", 1)[0]
+    rows = re.findall(r"\{(GGS_\w+(?: \+ \d)?), (\d+), ([\d.e+-]+), ([\d.e+-]+), \"([^\"]+)\"\}", body)
+    c_rows = [(float(lo), float(hi), unit) for _, _, lo, hi, unit in rows]
+    py_rows = []
+    for name, lo, hi, unit in sensor.PARAMETER_RANGES:    # the C folds J2..J4 and the taus
+        if name in ("J3", "J4", "flicker_tau2"):
+            continue
+        py_rows.append((lo, hi, unit))
+    assert c_rows == py_rows

@@ -181,6 +181,61 @@ class Sensor:
         return readings[0], g_e[0]
 
 
+#: The ranges outside which no sample can be finite or the field model does not hold:
+#: (parameter name or name prefix, lo, hi, unit), each on |value|, every parameter a
+#: prefix names checked. The native GGSensor holds the same table (native/
+#: ggsensor_core.c, RANGES; native/README.md lists it). The bounds are chosen, not
+#: instrument data: decades beyond any Earth model (WGS-84: GM 3.986e14 m3/s2,
+#: a 6378137 m, J2 1.08e-3; NIMA TR8350.2) and any instrument of docs/instrument.md, yet
+#: far from the overflow of the products a sample forms.
+PARAMETER_RANGES = (
+    ("dt", 1e-6, 1e3, "s"), ("L", 1e-6, 1e3, "m"),
+    ("noise_psd", 0.0, 1e3, "m/s2/Hz0.5"), ("resolution", 0.0, 1e3, "m/s2"),
+    ("bias", 0.0, 1e3, "m/s2"), ("omega_e", 0.0, 1e-3, "rad/s"),
+    ("mu", 1e10, 1e16, "m3/s2"), ("a", 1e6, 1e8, "m"),
+    ("J2", 0.0, 1.0, "1"), ("J3", 0.0, 1.0, "1"), ("J4", 0.0, 1.0, "1"),
+    ("radius", 1e6, 1e8, "m"), ("min_height", 0.0, 1e6, "m"),
+    ("scale_factor", 0.0, 1.0, "1"), ("nonlinearity", 0.0, 1.0, "s2/m"),
+    ("misalignment", 0.0, 1.0, "rad"), ("position", 0.0, 1e3, "m"),
+    ("spec_bias", 0.0, 1e3, "m/s2"), ("spec_scale_factor", 0.0, 1.0, "1"),
+    ("spec_nonlinearity", 0.0, 1.0, "s2/m"), ("spec_misalignment", 0.0, 1.0, "rad"),
+    ("spec_position", 0.0, 1e3, "m"), ("bias_instability", 0.0, 1e3, "m/s2"),
+    ("flicker_tau1", 1e-6, 1e12, "s"), ("flicker_tau2", 1e-6, 1e12, "s"),
+    ("random_walk", 0.0, 1e3, "m/s2/s0.5"), ("baseline_error", 0.0, 1e3, "m"),
+)
+#: A buried mass (one of mass ≠ 0): |mass| ≤ 1e22 kg, depth ≤ 1e6 m.
+ANOMALY_RANGES = (("mass", 1e22, "kg"), ("depth", 1e6, "m"))
+
+
+def _ranged(name):
+    """The PARAMETER_RANGES row of a parameter: its own name, else the longest prefix
+    that names a per-accelerometer block (bias1_x, scale_factor1_x_…), else None."""
+    rows = {r[0]: r for r in PARAMETER_RANGES}
+    if name in rows:
+        return rows[name]
+    blocks = [r for r in PARAMETER_RANGES if name.startswith(r[0]) and name[len(r[0])].isdigit()]
+    return max(blocks, key=lambda r: len(r[0]), default=None)
+
+
+def parameter_problem(p) -> str | None:
+    """None if the finite parameters {name: value} (every one of PARAMETERS) are inside
+    PARAMETER_RANGES and ANOMALY_RANGES, else a message naming the first that is not."""
+    for name, x in p.items():
+        row = _ranged(name)
+        if row is not None and not row[1] <= abs(x) <= row[2]:
+            _, lo, hi, unit = row
+            return (f"parameter {name} = {x!r} {unit}: |{name}| must be in [{lo!r}, {hi!r}] "
+                    f"{unit} (no sample could be finite outside it)")
+    for i in range(1, MAX_ANOMALIES + 1):
+        if p[f"anomaly{i}_mass"] == 0.0:
+            continue
+        for key, hi, unit in ANOMALY_RANGES:
+            x = p[f"anomaly{i}_{key}"]
+            if not abs(x) <= hi:
+                return f"parameter anomaly{i}_{key} = {x!r} {unit}: must be <= {hi!r} {unit} in size"
+    return None
+
+
 def build(p, earth=DEFAULT_EARTH, seed=0):
     """Sensor from GGSensor's parameter values p {name: value} (PARAMETERS names; a
     missing name takes its default), the Earth model name and the noise seed.
@@ -200,6 +255,9 @@ def build(p, earth=DEFAULT_EARTH, seed=0):
     for name in ("dt", "L", "mu", "a", "radius"):
         if not p[name] > 0:
             raise ValueError(f"parameter {name} = {p[name]!r}: must be > 0")
+    problem = parameter_problem(p)
+    if problem is not None:
+        raise ValueError(problem)
     base = (ZonalEarth(p["mu"], p["a"], p["J2"], p["J3"], p["J4"]) if earth == "ZonalEarth"
             else PointMass(p["mu"], p["radius"]))
     anomalies = []
