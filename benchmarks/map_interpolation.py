@@ -3,10 +3,9 @@
     python -m benchmarks.map_interpolation             # 1000, 500 and 250 m grids
     python -m benchmarks.map_interpolation 500         # some spacings [m]
 
-``rough_field(45, 10)`` (buried masses and harmonica prisms) is sampled on a 40 km
-square at heights 950 and 1050 m; ``GradientMap.anomaly`` at 300 random points inside
-is compared with the field itself. The first run compiles harmonica's kernels
-(minutes on a loaded machine).
+``rough_field(45, 10)`` (buried masses and prisms) is sampled on a 40 km square at
+heights 950 and 1050 m; ``GradientMap.anomaly`` at 300 random points inside is compared
+with the field itself.
 """
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The gradient map: interpolation against the analytic field, the file and its refusals,
-the map-error model, and harmonica's prisms against the point-mass limit (slow: its
-kernels compile on first use)."""
+the map-error model, and the prisms against the point-mass limit (their closed form
+against harmonica is in tests/test_mapnav_field.py)."""
 import math
 
 import numpy as np
@@ -195,9 +195,8 @@ def test_a_map_with_errors_differs_by_them():
 
 
 # ------------------------------------------------------------------- the prisms
-@pytest.mark.slow
 def test_a_small_prism_is_a_point_mass_and_the_rough_region_is_rough():
-    """harmonica's signs: a 100 m cube 3 km down against the same mass as a point, to
+    """The prism's signs: a 100 m cube 3 km down against the same mass as a point, to
     the prism's own O((s/r)²) departure; then the rough region's size."""
     s, depth, rho = 100.0, 3000.0, 2000.0
     prism = gm.AnomalyField(prisms=(gm.Prism(LAT0, LON0, s, s, depth - s / 2, depth + s / 2, rho),))

@@ -52,6 +52,10 @@ def test_sensor_on_the_truths_kinematics_gives_its_readings_bit_for_bit(name):
 @pytest.mark.parametrize("name", SCENARIOS)
 def test_parameters_of_and_build_are_inverse_on_the_shipped_scenarios(name):
     sc = load(name)
+    if sc.field.prisms:                    # GGSensor holds buried masses only: refused
+        with pytest.raises(ValueError, match="prisms"):
+            sn.parameters_of(sc.field, sc.gradiometer, sc.step)
+        return
     p, earth, seed = sn.parameters_of(sc.field, sc.gradiometer, sc.step)
     assert set(p) == set(sn.DEFAULTS)
     s = sn.build(p, earth, seed)

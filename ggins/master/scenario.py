@@ -19,6 +19,7 @@ what is accepted, so a field added to a core class is immediately a valid key::
     [[earth.anomalies]]       # ggins.physics.gravity.BuriedMass(**fields), any number
     lat_deg = 0.1
     ...
+    [[earth.prisms]]          # ggins.physics.gravity.Prism(**fields), any number
 
     [gradiometer]             # ggins.physics.gradiometer.Gradiometer(L=...)
     L = 0.1
@@ -579,7 +580,7 @@ def earth_models() -> dict[str, type]:
     mod = importlib.import_module("ggins.physics.gravity")
     return {name: obj for name, obj in vars(mod).items()
             if isinstance(obj, type) and dataclasses.is_dataclass(obj)
-            and not name.startswith("_") and name not in ("GravityField", "BuriedMass")
+            and not name.startswith("_") and name not in ("GravityField", "BuriedMass", "Prism")
             and callable(getattr(obj, "gravitation", None))
             and obj.__module__ == mod.__name__}
 
@@ -664,11 +665,19 @@ def loads(text: str, source: str = "<string>", name: str | None = None) -> Scena
                         "([[earth.anomalies]] with lat_deg, lon_deg, depth, mass)")
     for i, a in enumerate(raw):
         anomalies.append(_build(gravity.BuriedMass, a, f"earth.anomalies[{i}]", ctx))
+    prisms = []                          # [[earth.prisms]]: gravity.Prism(**fields)
+    raw = et.get("prisms", [])
+    if not isinstance(raw, list) or not all(isinstance(a, dict) for a in raw):
+        raise ctx.error("earth.prisms", "expected an array of tables ([[earth.prisms]] with "
+                        "lat_deg, lon_deg, east, north, top, bottom, density)")
+    for i, a in enumerate(raw):
+        prisms.append(_build(gravity.Prism, a, f"earth.prisms[{i}]", ctx))
     gf_kwargs = _kwargs(gravity.GravityField,
-                        {k: v for k, v in et.items() if k in gf_fields and k != "anomalies"},
-                        "earth", ctx, skip=("base", "anomalies"))
+                        {k: v for k, v in et.items() if k in gf_fields and k not in ("anomalies", "prisms")},
+                        "earth", ctx, skip=("base", "anomalies", "prisms"))
     field = _construct(gravity.GravityField,
-                       dict(base=base, anomalies=tuple(anomalies), **gf_kwargs), "earth", ctx)
+                       dict(base=base, anomalies=tuple(anomalies), prisms=tuple(prisms), **gf_kwargs),
+                       "earth", ctx)
 
     # [gradiometer], its instrument preset, [gradiometer.errors] and [gradiometer.spec]
     gt = _table(doc, "gradiometer", ctx, required=False)
@@ -857,7 +866,8 @@ def _physical_problem(trajectory, field, duration: float) -> tuple[str, str] | N
     latitudes within ±90°, anomaly depths > 0, a built-in trajectory finite and above
     the floor GGSensor refuses below (:func:`_trajectory_problem`)."""
     tables = [("trajectory", trajectory)] + [(f"earth.anomalies[{i}]", a)
-                                             for i, a in enumerate(field.anomalies)]
+                                             for i, a in enumerate(field.anomalies)] \
+        + [(f"earth.prisms[{i}]", p) for i, p in enumerate(field.prisms)]
     for path, obj in tables:
         if not dataclasses.is_dataclass(obj):
             continue

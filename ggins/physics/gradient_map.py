@@ -3,9 +3,9 @@
 The map-matching measurement (``ggins.nav.measurements.GradientMapMatch``) compares the
 gradient the gradiometer measures with this map. Four pieces, one concept:
 
-- **The field.** ``AnomalyField``: buried point masses (``ggins.physics.gravity.BuriedMass``,
-  the truth's own model) plus right-rectangular prisms of density contrast
-  (``Prism``, through ``harmonica.prism_gravity``), over a normal Earth (``ZonalEarth``).
+- **The field.** ``AnomalyField``: buried point masses (``ggins.physics.gravity.BuriedMass``)
+  plus right-rectangular prisms of density contrast (``ggins.physics.gravity.Prism``), over a
+  normal Earth (``ZonalEarth``): the truth's own bodies, computed by the truth's own code.
   Its anomalous gradient ΔT = T − T_normal is resolved on the local-level NED axes of
   each point (``ggins.physics.earth.C_en``), as six components ``COMPONENTS``.
 - **The grid.** ``GradientMap``: ΔT sampled on a geodetic (lat, lon) grid at one or more
@@ -19,13 +19,10 @@ gradient the gradiometer measures with this map. Four pieces, one concept:
 - **The file.** NetCDF through xarray (``to_netcdf`` / ``load``), CF-style units and axes,
   the field's provenance as JSON; ``load`` refuses a bad map with a one-line message.
 
-Sign conventions (checked against the point-mass limit of a small prism in the tests):
-harmonica's coordinates are (easting, northing, upward), but its g_z and its mixed
-components g_ez, g_nz are taken downward, so they are T_ed, T_nd and T_dd of NED axes
-directly; g_ee, g_nn, g_en are T_ee, T_nn, T_ne.
-
-harmonica (the ``map`` extra) is imported only when a field has prisms: its kernels are
-compiled on first use (seconds to minutes), so a map of point masses needs no numba.
+The prisms are the closed form of ``ggins.physics.gravity.prism_field`` (numpy). The tests
+check it against harmonica's ``prism_gravity``, an independent implementation, whose
+coordinates are (easting, northing, upward) but whose g_z and mixed components g_ez,
+g_nz are taken downward: they are T_dd, T_ed and T_nd of NED axes as they stand.
 """
 from __future__ import annotations
 
@@ -36,15 +33,14 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ggins.physics.earth import C_en, WGS84_A, WGS84_E2, ecef_to_geodetic, geodetic_to_ecef
-from ggins.physics.gravity import G_NEWTON, BuriedMass, GravityField, ZonalEarth, _point_mass
+from ggins.physics.gravity import (G_NEWTON, BuriedMass, GravityField, Prism, ZonalEarth,  # noqa: F401
+                                   _point_mass, prism_field)
 
 EOTVOS = 1e-9                                   # 1 E [s⁻²]
 #: T on local-level NED axes, the order of every component vector here.
 COMPONENTS = ("nn", "ne", "nd", "ee", "ed", "dd")
 _INDEX = {"n": 0, "e": 1, "d": 2}
 _PAIRS = tuple((_INDEX[c[0]], _INDEX[c[1]]) for c in COMPONENTS)
-#: harmonica field name of each component (see the module docstring for the signs).
-_HARMONICA = {"nn": "g_nn", "ne": "g_en", "nd": "g_nz", "ee": "g_ee", "ed": "g_ez", "dd": "g_zz"}
 #: A map whose |ΔT| exceeds this anywhere is refused: no crustal anomaly at flight
 #: height comes near it (a 5e14 kg mass at 1 km gives ~70,000 E only at its centre).
 MAX_ANOMALY = 1e5 * EOTVOS
@@ -78,28 +74,6 @@ def radii(lat):
 
 # ----------------------------------------------------------------------------- field
 @dataclass(frozen=True)
-class Prism:
-    """A right-rectangular prism of density contrast ``density`` [kg/m³], its top and
-    bottom ``top``, ``bottom`` [m] below the reference surface, ``east`` × ``north`` [m]
-    wide, centred under geodetic lat/lon [deg]; its faces are those of the local-level
-    frame at that centre (an exact body: the field is Newton's, not a flat-Earth one)."""
-    lat_deg: float
-    lon_deg: float
-    east: float
-    north: float
-    top: float
-    bottom: float
-    density: float
-
-    def __post_init__(self):
-        values = asdict(self).values()
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"Prism: every value must be finite, got {self}")
-        if not (self.east > 0 and self.north > 0 and self.bottom > self.top >= 0):
-            raise ValueError(f"Prism: need east, north > 0 and bottom > top >= 0 [m], got {self}")
-
-
-@dataclass(frozen=True)
 class AnomalyField:
     """Buried masses and prisms over a normal Earth ``base``: the anomalous gradient."""
     masses: tuple[BuriedMass, ...] = ()
@@ -113,11 +87,16 @@ class AnomalyField:
     @classmethod
     def of(cls, gravity: GravityField) -> AnomalyField:
         """The anomalies of a truth's GravityField (a scenario's ``[earth]``): its buried
-        masses over its base, which must be a ZonalEarth (the map's normal field)."""
+        masses and prisms over its base, which must be a ZonalEarth (the map's normal
+        field)."""
         if not isinstance(gravity.base, ZonalEarth):
             raise ValueError(f"AnomalyField.of: the map's normal field is a ZonalEarth, "
                              f"got a {type(gravity.base).__name__}")
-        return cls(masses=gravity.anomalies, base=gravity.base)
+        return cls(masses=gravity.anomalies, prisms=gravity.prisms, base=gravity.base)
+
+    def gravity_field(self, omega_e) -> GravityField:
+        """The truth's GravityField of the same bodies, rotating at omega_e [rad/s]."""
+        return GravityField(self.base, self.masses, omega_e, self.prisms)
 
     def anomaly(self, lat, lon, h):
         """ΔT (n, 6) [s⁻²] on the NED axes of each point, at geodetic lat, lon [rad], h [m]."""
@@ -135,17 +114,8 @@ class AnomalyField:
 
     def _prism(self, p, r_e, C):
         """ΔT (n, 3, 3) of one prism on the points' NED axes (C: their C_en)."""
-        import harmonica                                                 # the `map` extra
-
-        lat0, lon0 = np.radians(p.lat_deg), np.radians(p.lon_deg)
-        C0 = C_en(lat0, lon0)
-        d_n = (r_e - self.base.surface_point(lat0, lon0, 0.0)) @ C0      # NED at the prism
-        coords = (d_n[:, 1], d_n[:, 0], -d_n[:, 2])                      # easting, northing, up
-        box = [-p.east / 2, p.east / 2, -p.north / 2, p.north / 2, -p.bottom, -p.top]
-        c = np.stack([harmonica.prism_gravity(coords, [box], [p.density], field=_HARMONICA[k])
-                      for k in COMPONENTS], -1) * EOTVOS                # harmonica gives E
-        R = np.einsum("nji,jk->nik", C, C0)                              # prism NED → point NED
-        return np.einsum("nij,njk,nlk->nil", R, tensor(c), R)
+        origin, M = p.frame(self.base)
+        return np.einsum("nji,njk,nkl->nil", C, prism_field(p, origin, M, r_e)[1], C)
 
     def provenance(self) -> dict:
         return {"masses": [asdict(m) for m in self.masses],

@@ -1,5 +1,11 @@
 """Gravity fields with exact gradients: the truth side of the gradiometer.
 
+A field is a normal Earth plus buried anomalies: point masses (``BuriedMass``) and
+right-rectangular prisms of density contrast (``Prism``, the closed form of Nagy,
+Papp & Benedek 2000, J. Geodesy 74:552, vectorised in numpy). The gradient map
+(``ggins.physics.gradient_map``) is made of the same bodies by the same code, so a
+scenario's truth and its map share one field definition.
+
 Every model gives the gravitation g'(r) (attraction only) and its gradient tensor
 T = ∇g' analytically, vectorised over n points r_e (n, 3) [m] in E:
 ``gravitation(r_e) -> (gp_e (n, 3) [m/s²], T_e (n, 3, 3) [s⁻²])``.
@@ -9,11 +15,11 @@ G = ∇g = T − Ω'².
 The navigator never uses these: it propagates g from the measured gradient.
 """
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ggins.physics.earth import (WGS84_A, WGS84_E2, WGS84_GM, WGS84_J2, WGS84_J3, WGS84_J4, OMEGA_E,
+from ggins.physics.earth import (C_en, WGS84_A, WGS84_E2, WGS84_GM, WGS84_J2, WGS84_J3, WGS84_J4, OMEGA_E,
                     ecef_to_geodetic_scalar, geodetic_to_ecef)
 
 G_NEWTON = 6.67430e-11  # m³/(kg s²), CODATA 2018
@@ -174,17 +180,116 @@ class BuriedMass:
 
 
 @dataclass(frozen=True)
+class Prism:
+    """A right-rectangular prism of density contrast ``density`` [kg/m³], its top and
+    bottom ``top``, ``bottom`` [m] below the base model's reference surface, ``east`` ×
+    ``north`` [m] wide, centred under geodetic lat/lon [deg]; its faces are those of the
+    local-level frame at that centre (an exact body: the field is Newton's, not a
+    flat-Earth one)."""
+    lat_deg: float
+    lon_deg: float
+    east: float
+    north: float
+    top: float
+    bottom: float
+    density: float
+
+    def __post_init__(self):
+        values = asdict(self).values()
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            raise ValueError(f"Prism: every value must be a finite number, got {self}")
+        if not (self.east > 0 and self.north > 0 and self.bottom > self.top >= 0):
+            raise ValueError(f"Prism: need east, north > 0 and bottom > top >= 0 [m], got {self}")
+
+    def frame(self, base):
+        """(origin_e (3,) [m], M (3, 3)): the point on ``base``'s reference surface above
+        the centre, and the rotation of the prism's east-north-up axes to ECEF."""
+        lat0, lon0 = math.radians(self.lat_deg), math.radians(self.lon_deg)
+        return base.surface_point(lat0, lon0, 0.0), C_en(lat0, lon0) @ _ENU_TO_NED
+
+
+#: East-north-up → north-east-down (a permutation and a flip; its own inverse).
+_ENU_TO_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+def _safe_log(a, b, c):
+    """ln(a + √(a² + b² + c²)) without the cancellation for a < 0 (then it is
+    ln((b² + c²)/(r − a))); 0 where b = c = 0 and a < 0 (a singular edge whose terms
+    cancel in the sum over corners, as in harmonica)."""
+    r = np.sqrt(a * a + b * b + c * c)
+    bc = b * b + c * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.where(a >= 0, np.log(a + r), np.log(bc / (r - a)))
+    return np.where((a < 0) & (bc == 0), 0.0, out)
+
+
+def _safe_atan(num, den):
+    """atan(num/den) in (−π/2, π/2), 0 where den = 0 (the kernel's convention)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den == 0, 0.0, np.arctan(num / np.where(den == 0, 1.0, den)))
+
+
+def prism_field(prism: Prism, origin_e, M, r_e, gradient=True):
+    """Attraction g' (n, 3) [m/s²] and gradient T (n, 3, 3) [s⁻²] (None unless
+    ``gradient``) of ``prism`` on ECEF axes at r_e (n, 3), with its ``frame``
+    (origin_e, M). Nagy et al. (2000), eqs. 8-12 of the closed form, with x, y, z the
+    corner minus the point on the prism's east-north-up axes and r = |(x, y, z)|:
+
+        g_x = −Gρ ⟦y ln(z + r) + z ln(y + r) − x atan(yz/(xr))⟧  (cyclic for y, z),
+        T_xx = −Gρ ⟦atan(yz/(xr))⟧,  T_xy = Gρ ⟦ln(z + r)⟧  (cyclic),
+
+    ⟦f⟧ = Σ over the 8 corners of (−1)^(i+j+k+1) f, i, j, k = 1 at the upper bounds."""
+    p = (np.asarray(r_e, np.float64) - origin_e) @ M                    # the points, ENU
+    bounds = ((-prism.east / 2, prism.east / 2), (-prism.north / 2, prism.north / 2),
+              (-prism.bottom, -prism.top))
+    n = len(p)
+    g = np.zeros((n, 3))
+    T = np.zeros((n, 3, 3)) if gradient else None
+    for i in (0, 1):
+        x = bounds[0][i] - p[:, 0]
+        for j in (0, 1):
+            y = bounds[1][j] - p[:, 1]
+            for k in (0, 1):
+                z = bounds[2][k] - p[:, 2]
+                sign = 1.0 if (i + j + k) % 2 else -1.0
+                r = np.sqrt(x * x + y * y + z * z)
+                lx, ly, lz = _safe_log(x, y, z), _safe_log(y, z, x), _safe_log(z, x, y)
+                ax, ay, az = _safe_atan(y * z, x * r), _safe_atan(z * x, y * r), _safe_atan(x * y, z * r)
+                g[:, 0] -= sign * (y * lz + z * ly - x * ax)
+                g[:, 1] -= sign * (z * lx + x * lz - y * ay)
+                g[:, 2] -= sign * (x * ly + y * lx - z * az)
+                if gradient:
+                    T[:, 0, 0] -= sign * ax
+                    T[:, 1, 1] -= sign * ay
+                    T[:, 2, 2] -= sign * az
+                    T[:, 0, 1] += sign * lz
+                    T[:, 0, 2] += sign * ly
+                    T[:, 1, 2] += sign * lx
+    k = G_NEWTON * prism.density
+    g = k * g @ M.T
+    if gradient:
+        T[:, 1, 0], T[:, 2, 0], T[:, 2, 1] = T[:, 0, 1], T[:, 0, 2], T[:, 1, 2]
+        T = k * np.einsum("ij,njk,lk->nil", M, T, M)
+        T = 0.5 * (T + np.swapaxes(T, 1, 2))          # exactly symmetric, as _point_mass's
+    return g, T
+
+
+@dataclass(frozen=True)
 class GravityField:
-    """An Earth model plus buried anomalies, rotating at omega_e [rad/s] about z_E."""
+    """An Earth model plus buried anomalies (point masses, prisms), rotating at
+    omega_e [rad/s] about z_E."""
     base: PointMass | ZonalEarth = ZonalEarth()
     anomalies: tuple[BuriedMass, ...] = ()
     omega_e: float = OMEGA_E
+    prisms: tuple[Prism, ...] = ()
 
     def __post_init__(self):
         object.__setattr__(self, "anomalies", tuple(self.anomalies))
+        object.__setattr__(self, "prisms", tuple(self.prisms))
         centres = [self.base.surface_point(np.radians(m.lat_deg), np.radians(m.lon_deg), -m.depth)
                    for m in self.anomalies]
         object.__setattr__(self, "_centres", centres)
+        object.__setattr__(self, "_frames", [p.frame(self.base) for p in self.prisms])
 
     def gravitation(self, r_e, gradient=True):
         """g'_e (n, 3) [m/s²] and T_e (n, 3, 3) [s⁻²] (None unless `gradient`) at r_e (n, 3) [m]."""
@@ -194,6 +299,10 @@ class GravityField:
             gm, tm = _point_mass(r_e, c, G_NEWTON * m.mass, gradient)
             g = g + gm
             T = None if T is None else T + tm
+        for p, (origin, M) in zip(self.prisms, self._frames):
+            gp, tp = prism_field(p, origin, M, r_e, gradient)
+            g = g + gp
+            T = None if T is None else T + tp
         return g, T
 
     def offset_differences(self, r_e, d_e):
@@ -206,6 +315,11 @@ class GravityField:
             gm = G_NEWTON * m.mass   # anomalies are ≤ 1e-3 m/s²: a plain difference is exact enough
             diff = diff + (_point_mass((r_e[:, None, :] + d_e).reshape(-1, 3), c, gm, False)[0].reshape(d_e.shape)
                            - _point_mass(r_e, c, gm, False)[0][:, None, :])
+        if self.prisms:                 # ≤ 1e-3 m/s² too: a plain difference
+            shifted = (r_e[:, None, :] + d_e).reshape(-1, 3)
+            for p, (origin, M) in zip(self.prisms, self._frames):
+                diff = diff + (prism_field(p, origin, M, shifted, False)[0].reshape(d_e.shape)
+                               - prism_field(p, origin, M, r_e, False)[0][:, None, :])
         return diff
 
     def gravity(self, r_e, gradient=True):

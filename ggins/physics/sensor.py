@@ -232,6 +232,8 @@ def parameters_of(field, gradiometer, dt, min_height=MIN_HEIGHT):
         raise ValueError(f"GGSensor has no Earth model {type(base).__name__}")
     if len(field.anomalies) > MAX_ANOMALIES:
         raise ValueError(f"{len(field.anomalies)} anomalies; GGSensor holds {MAX_ANOMALIES}")
+    if field.prisms:
+        raise ValueError(f"{len(field.prisms)} prisms; GGSensor holds buried masses only")
     if e.sampling != "instant":
         raise ValueError(f"GGSensor samples instantly (it has one kinematic state per "
                          f"sample, not the motion over the interval); sampling {e.sampling!r} "

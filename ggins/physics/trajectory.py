@@ -231,6 +231,47 @@ class Flight(Trajectory):
 
 
 @dataclass(frozen=True)
+class Loiter(Trajectory):
+    """A survey circuit that stays over one region: circles of `radius` [m] flown at
+    about `speed` [m/s] counter-clockwise, whose centre itself circles lat0/lon0 [deg]
+    at `drift` [m] once per `drift_period` [s] (so that hours of flight cover an
+    annulus, not one line), at height h0 [m] ± `climb` [m] over `climb_period` [s],
+    along the velocity with the wobble of ``Flight``."""
+    lat0_deg: float = 45.0
+    lon0_deg: float = 10.0
+    h0: float = 1000.0
+    speed: float = 200.0
+    radius: float = 8000.0
+    drift: float = 6000.0
+    drift_period: float = 3600.0
+    climb: float = 25.0
+    climb_period: float = 300.0
+    wobble_deg: float = 3.0
+    wobble_period: float = 7.0
+
+    def path(self, t):
+        a, e2 = self.ellipsoid
+        lat0 = math.radians(self.lat0_deg)
+        m = a * (1 - e2) / (1 - e2 * math.sin(lat0) ** 2) ** 1.5     # meridian radius
+        n = a / math.sqrt(1 - e2 * math.sin(lat0) ** 2)               # prime-vertical radius
+        turn = t * (self.speed / self.radius)
+        drift = t * (2 * math.pi / self.drift_period)
+        east = jet.cos(turn) * self.radius + jet.cos(drift) * self.drift
+        north = jet.sin(turn) * self.radius + jet.sin(drift) * self.drift
+        lat = north / (m + self.h0) + lat0
+        lon = east / ((n + self.h0) * math.cos(lat0)) + math.radians(self.lon0_deg)
+        h = (1.0 - jet.cos(t * (2 * math.pi / self.climb_period))) * self.climb + self.h0
+        ve, vn, vu = east.diff(), north.diff(), h.diff()
+        wob = math.radians(self.wobble_deg)
+        k = 2 * math.pi / self.wobble_period
+        pad = lambda x: jet.Jet(np.concatenate([x.c, np.zeros_like(x.c[:1])]))  # noqa: E731
+        yaw = pad(jet.atan2(vn, ve)) + jet.sin(t * k) * wob
+        pitch = pad(-jet.atan2(vu, jet.sqrt(ve * ve + vn * vn))) + jet.sin(t * (1.3 * k) + 0.7) * wob
+        roll = jet.sin(t * (0.8 * k) + 1.9) * wob
+        return lat, lon, h, yaw, pitch, roll
+
+
+@dataclass(frozen=True)
 class Tumbling(Trajectory):
     """A body tumbling at |ω| ~ `rate` [rad/s] with angular accelerations of a few
     rad/s², drifting east at `speed` [m/s] from a geodetic position."""
