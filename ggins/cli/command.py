@@ -475,6 +475,8 @@ def build_parser() -> argparse.ArgumentParser:
                    add_help=False)
     sub.add_parser("consistency", help="NEES/NIS Monte-Carlo of the aided navigator "
                    "('ggins consistency --help')", add_help=False)
+    sub.add_parser("mapnav", help="GNSS-free map matching on the measured gradient: "
+                   "Monte-Carlo against the CRLB ('ggins mapnav --help')", add_help=False)
     from ggins.cli.compare import add_parser as add_compare
     add_compare(sub)
     p.commands = sub.choices               # for the usage of a subcommand's mistakes
@@ -494,6 +496,9 @@ def main(argv: list[str] | None = None) -> int:
         if argv and argv[0] == "consistency":          # the aided filter (ggins.cli.consistency)
             from ggins.cli.consistency import main as consistency_main
             return consistency_main(argv[1:])
+        if argv and argv[0] == "mapnav":               # map matching (ggins.cli.mapnav)
+            from ggins.cli.mapnav import main as mapnav_main
+            return mapnav_main(argv[1:])
         parser = build_parser()
         try:
             args, extra = parser.parse_known_args(argv)

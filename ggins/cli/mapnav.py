@@ -1,0 +1,122 @@
+"""``ggins mapnav``: GNSS-free navigation on the gradiometer's own tensor, a Monte-Carlo
+against the CRLB (ggins.analysis.mapnav).
+
+    ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
+                 [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
+                 [--sweep] [--no-progress]
+
+Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
+with one line, before any run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from ggins.cli.common import (EXIT_OK, EXIT_USAGE, UsageError, count, positive_number,
+                              unknown_options, writable_file, writable_folder)
+from ggins.master import timegrid
+from ggins.master.scenario import ScenarioError, load
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ggins mapnav", description=(
+        "Map-matched navigation on the measured gravity gradient, without GNSS: N "
+        "Monte-Carlo runs on dask.distributed of a scenario with [aiding.gradient_map], "
+        "over a map made from the scenario's own [earth]; the horizontal DRMS against "
+        "time, the CRLB (the filter's covariance along the true trajectory) and "
+        "DRMS/CRLB, ANEES against its chi-square band, the false-fix rate. --sweep: "
+        "sensor noise x map error -> DRMS, beside baro + star tracker and free-inertial."),
+        epilog=f"Limits: --runs at least 2; at most {timegrid.MAX_STEPS:,} steps per run; "
+               "--duration a whole number of the scenario's steps.")
+    p.add_argument("scenario", metavar="SCENARIO", help="shipped scenario name or a .toml "
+                   "file with [aiding.gradient_map] (mapnav_rough, mapnav_flat)")
+    p.add_argument("--runs", type=count, default=50, metavar="N",
+                   help="Monte-Carlo runs, at least 2 (default 50; with --sweep, per cell)")
+    p.add_argument("--duration", type=positive_number, metavar="S",
+                   help="override the duration [s], a whole number of steps")
+    p.add_argument("--maps", metavar="DIR", default="mapnav_maps",
+                   help="folder of the generated map files, made once and reused "
+                        "(default ./mapnav_maps)")
+    p.add_argument("--map-error", type=positive_number, metavar="E", default=0.1,
+                   help="white map error [E] (default 0.1)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
+    p.add_argument("--workers", type=count, default=2, metavar="N",
+                   help="LocalCluster workers, at least 1 (default 2)")
+    p.add_argument("--plot", metavar="DIR", help="write the plot of error, 1-sigma and CRLB here")
+    p.add_argument("--json", metavar="FILE", help="also write the statistics as JSON to FILE "
+                   "('-': standard output, the table then going to standard error)")
+    p.add_argument("--sweep", action="store_true", help="the sensor-noise x map-error table")
+    p.add_argument("--no-crlb", action="store_true", help="skip the CRLB pass")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def main(argv=None) -> int:
+    """``ggins mapnav``."""
+    p = _parser()
+    try:
+        args, extra = p.parse_known_args(argv)
+        if extra:
+            unknown_options(p, extra)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    try:
+        return _main(args)
+    except (UsageError, ScenarioError) as exc:
+        print(f"ggins mapnav: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+def _main(args) -> int:
+    from ggins.analysis import mapnav as mn
+
+    if args.runs < 2:
+        raise UsageError(f"--runs {args.runs}: a Monte-Carlo needs at least 2 runs")
+    if args.workers < 1:
+        raise UsageError("--workers 0: at least one worker")
+    sc = load(args.scenario)
+    if sc.aiding is None or sc.aiding.gradient_map is None:
+        raise UsageError(f"scenario {sc.name} has no [aiding.gradient_map] section "
+                         "(mapnav_rough has one)")
+    try:
+        mn.centre_of(sc)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if args.duration is not None:
+        sc = sc.with_run(duration=args.duration)
+    if sc.n_steps > timegrid.MAX_STEPS:
+        raise UsageError(f"{sc.n_steps} steps per run, more than {timegrid.MAX_STEPS}: "
+                         "a shorter --duration")
+    if args.json and args.json != "-":
+        writable_file(Path(args.json), "--json", "mapnav.json")
+    if args.plot:
+        writable_folder(Path(args.plot), "--plot")
+    tell = print if args.json != "-" else (lambda *a: print(*a, file=sys.stderr))
+    progress = not args.no_progress and sys.stderr.isatty()
+    spec = mn.MapSpec(white_E=args.map_error)
+    if args.sweep:
+        doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
+                       scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+        tell(mn.sweep_table(doc))
+    else:
+        res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
+                             scheduler=args.scheduler, n_workers=args.workers,
+                             progress=progress, with_crlb=not args.no_crlb)
+        tell(res.table())
+        doc = res.to_json()
+        if args.plot:
+            title = (f"{sc.name}: {res.runs} runs of {timegrid.text(sc.duration)} s at h = "
+                     f"{timegrid.text(sc.step)} s, no GNSS; map {spec.spacing:g} m, "
+                     f"{spec.white_E:g} E")
+            tell(f"plot: {mn.plot(res, Path(args.plot) / f'{sc.name}_mapnav.png', title)}")
+    if args.json:
+        text = json.dumps(doc, indent=1)
+        if args.json == "-":
+            print(text)
+        else:
+            Path(args.json).write_text(text + "\n", encoding="utf-8")
+            tell(f"json: {Path(args.json).resolve()}")
+    return EXIT_OK
