@@ -328,13 +328,13 @@ def crlb(scenario, duration=None, record_every=None):
                 Phi[block, block], Qd[block, block] = a, q
             P = Phi @ P @ Phi.T + Qd
             P, k_P = 0.5 * (P + P.T), k
+        if k % every == 0:             # before this epoch's updates, as the runs record
+            C = C_en(state[16], state[17])[:, :2]
+            out[k // every] = C.T @ P[em.DR, em.DR] @ C
         for m, z in due:
             _, H = m.residual(x, z(state, u))
             P = kalman.update(np.zeros(layout.n), P, np.zeros(len(H)), H, m.covariance(x),
                               gate=math.inf).P
-        if k % every == 0:
-            C = C_en(state[16], state[17])[:, :2]
-            out[k // every] = C.T @ P[em.DR, em.DR] @ C
         if F is None or k - k_lin >= f_every:
             F, B = em.system(nav, x, u)
             k_lin = k

@@ -1,0 +1,133 @@
+"""``ggins mapnav``: the generated map (cached, the scenario's own field), the CRLB pass
+against the aided filter's own covariance on a run that starts on the truth (an
+independent path: the filter's machinery, not the CRLB loop), the statistics on known
+numbers, the H columns of the measurement that need no spline against a complex step,
+and the command's refusals."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("scipy")
+pytest.importorskip("xarray")
+
+from ggins.analysis import mapnav as mn  # noqa: E402
+from ggins.master.scenario import InitialErrors, load  # noqa: E402
+from ggins.physics import gradient_map as gm  # noqa: E402
+
+SPEC = mn.MapSpec(extent=40000.0, spacing=500.0)
+
+
+@pytest.fixture(scope="module")
+def maps(tmp_path_factory):
+    return tmp_path_factory.mktemp("maps")
+
+
+def test_the_map_is_made_once_from_the_scenarios_field(maps):
+    sc = load("mapnav_rough")
+    a = mn.map_for(sc, SPEC, maps)
+    assert mn.map_for(sc, SPEC, maps) == a                      # found again, not remade
+    other = mn.map_for(sc, dataclasses.replace(SPEC, white_E=1.0), maps)
+    assert other != a
+    m = gm.load(a)
+    assert m.provenance == gm.AnomalyField.of(sc.field).provenance()
+    assert m.error.white == pytest.approx(0.1 * gm.EOTVOS)
+    assert m.spacing[0] == pytest.approx(500.0, rel=1e-3)    # at the map's height
+
+
+def test_the_crlb_is_the_filters_covariance_on_a_run_from_the_truth(maps):
+    """20 s of mapnav_rough started on the truth with the paper's instrument: the filter
+    linearises within metres of the truth, so its P is the CRLB's to first order; the
+    horizontal σ agree to 2 % (the difference: P at a held interval's start or end,
+    and the navigated state's metres)."""
+    sc = load("mapnav_rough").with_run(duration=20.0, record_interval=1.0)
+    sc = mn.with_map(dataclasses.replace(sc, initial_errors=InitialErrors()), mn.map_for(sc, SPEC, maps))
+    from ggins.analysis.consistency import run
+    r = run(sc, log=lambda msg: None)
+    t, P = mn.crlb(sc, record_every=100)
+    _, Pf = mn.horizontal(r)
+    assert np.array_equal(t, r.t)
+    s_crlb, s_filter = np.sqrt(np.einsum("tii->ti", P)), np.sqrt(np.einsum("tii->ti", Pf))
+    assert s_filter[-1, 0] < 0.2 * s_filter[0, 0]                # the map informs
+    np.testing.assert_allclose(s_crlb[5:], s_filter[5:], rtol=0.02)
+
+
+def test_the_statistics_on_known_numbers():
+    t = np.arange(3.0)
+    err = np.zeros((4, 3, 2))
+    err[:, :, 0] = [[0, 3, 3], [0, -3, 3], [0, 4, -4], [0, 0, 30]]
+    P = np.broadcast_to(np.eye(2) * 4.0, (4, 3, 2, 2)).copy()
+    res = mn.MapnavResult("x", t, err, P, np.ones((4, 3, 3)), np.arange(1, 5),
+                          np.broadcast_to(np.eye(2), (3, 2, 2)), {}, SPEC, 1.0)
+    assert res.drms()[1] == pytest.approx(math.sqrt((9 + 9 + 16) / 4))
+    assert res.crlb_drms()[0] == pytest.approx(math.sqrt(2))
+    assert res.sigma_drms()[0] == pytest.approx(math.sqrt(8))
+    assert list(res.false_fixes()) == [False, False, False, True]   # 30 m at σ 2 m: 15σ
+    doc = res.to_json()
+    assert doc["false_fix"]["runs"] == 1 and doc["false_fix"]["seeds"] == [4]
+
+
+def test_H_of_attitude_rate_and_S_bias_against_a_complex_step():
+    """The columns of H that need no map derivative, analytic against a complex step of
+    T_n = C_nb (S + Ω²) C_bn through (I + [φ×]) C_eb, Ω(ω) and S: exact to rounding.
+    (The δr column goes through the splines and the geodetic conversion, which carry
+    no complex step; tests/test_map_measurement.py holds it against central
+    differences.) z is made so that T_n equals the map's T, the point where H's
+    commutator with the map's T is the derivative of −T_n."""
+    from ggins.nav import error_model as em
+    from ggins.nav.measurements import GradientMapMatch
+    from ggins.physics.earth import C_en, geodetic_to_ecef
+    from ggins.physics.rotation import skew
+    lat, lon = gm.grid(45.0, 10.0, 8000.0, 500.0)
+    field = gm.AnomalyField(masses=(gm.BuriedMass(45.01, 10.01, 3000.0, 4e14),))
+    m = GradientMapMatch(gm.sample(field, lat, lon, [900.0, 1100.0]), np.eye(6) * 1e-24,
+                         components=gm.COMPONENTS)
+    la, lo, h = math.radians(45.003), math.radians(9.998), 1000.0
+    q = np.array([0.8, 0.1, -0.3, 0.5]) / np.linalg.norm([0.8, 0.1, -0.3, 0.5])
+    w = np.array([0.02, -0.03, 0.05])
+    x = np.concatenate([w, q, geodetic_to_ecef(la, lo, h), np.zeros(6)])
+    C_ne, C_eb = C_en(la, lo).T, em.dcm(q)
+    T_map = gm.tensor(m.map.tensor(la, lo, h)[0])
+    C_nb = C_ne @ C_eb
+    W = skew(w)
+    S = C_nb.T @ T_map @ C_nb - W @ W                  # the z at which T_n = T_map
+    z = gm.components(S)[[0, 3, 5, 1, 2, 4]]            # S11 S22 S33 S12 S13 S23
+    _, H = m.residual(x, z)
+    eps = 1e-30
+
+    def y(phi=np.zeros(3), dw=np.zeros(3), dS=np.zeros(6)):
+        Cnb = C_ne @ (np.eye(3) + skew(phi)) @ C_eb    # first order in φ: exact in a complex step
+        Wc = skew(w + dw)
+        return -gm.components(Cnb @ (sym(z + dS) + Wc @ Wc) @ Cnb.T)
+
+    def sym(v):                                        # S11 S22 S33 S12 S13 S23, complex
+        return np.array([[v[0], v[3], v[4]], [v[3], v[1], v[5]], [v[4], v[5], v[2]]])
+
+    def skew(v):
+        return np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]], dtype=complex)
+
+    for j in range(3):
+        e = np.zeros(3, complex)
+        e[j] = 1j * eps
+        np.testing.assert_allclose(y(phi=e).imag / eps, H[:, em.PHI.start + j], rtol=0, atol=1e-12 * np.abs(T_map).max())
+        np.testing.assert_allclose(y(dw=e).imag / eps, H[:, em.DW.start + j], rtol=0, atol=1e-12 * np.abs(H[:, em.DW]).max())
+    for k in range(6):
+        e = np.zeros(6, complex)
+        e[k] = 1j * eps
+        np.testing.assert_allclose(y(dS=e).imag / eps, H[:, em.BS.start + k], rtol=0, atol=1e-15)
+
+
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["mapnav_rough", "--runs", "1"], "at least 2 runs"),
+    (["aided_flight", "--runs", "2"], "no [aiding.gradient_map]"),
+    (["mapnav_rough", "--workers", "0"], "at least one worker"),
+    (["mapnav_rough", "--duration", "0.005"], "duration"),
+])
+def test_the_command_refuses_bad_usage_before_any_run(argv, words, capsys):
+    from ggins.cli.command import main
+    assert main(["mapnav", *argv]) == 2
+    err = capsys.readouterr().err
+    assert words in err and err.count("\n") == 1
