@@ -249,6 +249,36 @@ class GradientMap:
         dv_dh = hermite(db, 0, 3) / step
         return v, np.column_stack([hermite(b, 1, 4), hermite(b, 2, 5), -dv_dh])
 
+    def anomaly_values(self, lat, lon, h):
+        """ΔT (n, 6) [s⁻²] at arrays of geodetic lat, lon [rad], h [m] inside the map:
+        ``anomaly``'s interpolation, vectorised, without its derivative (for searches
+        over many points, ``ggins.nav.acquisition``)."""
+        lat, lon, h = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, float)) for v in (lat, lon, h)))
+        la, lo = np.degrees(lat), np.degrees(lon)
+        M, N = radii(lat)
+        kn, ke = np.degrees(1.0 / (M + h)), np.degrees(1.0 / ((N + h) * np.cos(lat)))
+
+        def level(i):                     # (value, ∂/∂d, horizontal Laplacian), each (6, n)
+            ev = lambda dx, dy: np.array([s(la, lo, dx=dx, dy=dy, grid=False)  # noqa: E731
+                                          for s in self._splines[i]]) * kn**dx * ke**dy
+            dn, de = ev(1, 0), ev(0, 1)
+            return ev(0, 0), _vertical(dn, de), ev(2, 0) + ev(0, 2)
+        hs = self.height
+        if len(hs) == 1:
+            v, dd, lap = level(0)
+            dz = h - hs[0]
+            return (v - dd * dz - 0.5 * lap * dz * dz).T
+        out = np.empty((len(h), 6))
+        i_of = np.clip(np.searchsorted(hs, h) - 1, 0, len(hs) - 2)
+        for i in np.unique(i_of):
+            (v0, d0, _), (v1, d1, _) = level(i), level(i + 1)
+            step = hs[i + 1] - hs[i]
+            s_ = (h - hs[i]) / step
+            b = (2*s_**3 - 3*s_**2 + 1, s_**3 - 2*s_**2 + s_, -2*s_**3 + 3*s_**2, s_**3 - s_**2)
+            v = b[0] * v0 - b[1] * step * d0 + b[2] * v1 - b[3] * step * d1
+            out[i_of == i] = v.T[i_of == i]
+        return out
+
     def tensor(self, lat, lon, h):
         """(T (6,), ∂T/∂(n, e, d) (6, 3)): the full gradient (normal + anomaly) on NED axes
         at geodetic lat, lon [rad], h [m], and its derivative as a field of NED components."""
