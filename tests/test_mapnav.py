@@ -131,3 +131,39 @@ def test_the_command_refuses_bad_usage_before_any_run(argv, words, capsys):
     assert main(["mapnav", *argv]) == 2
     err = capsys.readouterr().err
     assert words in err and err.count("\n") == 1
+
+
+def test_the_map_error_states_are_a_gauss_markov_block_seen_with_H_identity(maps):
+    """[aiding.gradient_map] map_error_sigma, map_error_tau: a MAP block of one state per
+    component, P0 its steady σ², Φ = e^(−dt/τ) I with Q_d = σ²(1 − Φ²), and H = I on it;
+    without them, the default layout. A short run with the block accepts its map updates."""
+    from ggins.nav import error_model as em
+    from ggins.nav.aided import filter_layout
+    from ggins.nav.aiding import GradientMapAiding
+    sc = load("mapnav_rough").with_run(duration=5.0, record_interval=1.0)
+    sc = mn.with_map(sc, mn.map_for(sc, SPEC, maps))
+    assert filter_layout(sc.aiding) == em.DEFAULT_LAYOUT
+    g = dataclasses.replace(sc.aiding.gradient_map, map_error_sigma=0.3, map_error_tau=25.0)
+    sc = dataclasses.replace(sc, aiding=dataclasses.replace(sc.aiding, gradient_map=g))
+    layout = filter_layout(sc.aiding)
+    s = layout["MAP"]
+    assert s.stop - s.start == 5 and layout.n == em.N_FILTER + 5
+    from ggins.analysis.consistency import run
+    r = run(sc, log=lambda msg: None)
+    assert r.counts["gradient_map"][1] == 0 and r.counts["gradient_map"][0] >= 3
+    P0 = r.P[0][s, s]
+    np.testing.assert_allclose(P0, np.eye(5) * (0.3e-9) ** 2, rtol=1e-12)
+    # the navigator's own transitions, and H
+    from ggins.nav.aided import AidedNavigator
+    from ggins.nav.navigator import Navigator
+    nav = Navigator(0.1, 7.292115e-5, [6.4e6, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0], [1, 0, 0, 0])
+    a = AidedNavigator(nav, sc.aiding)
+    (block, Phi, Q), = [t for t in a._own_transitions(2.0) if t[0] == s]
+    np.testing.assert_allclose(Phi, np.eye(5) * math.exp(-2.0 / 25.0), rtol=1e-12)
+    np.testing.assert_allclose(Q, np.eye(5) * (0.3e-9) ** 2 * (1 - math.exp(-4.0 / 25.0)), rtol=1e-9)
+    x = r.truth[3]
+    from ggins.analysis.consistency import _report
+    _, H = a.measurements["gradient_map"].residual(_report(x[None])[0], np.zeros(6))
+    np.testing.assert_array_equal(H[:, s], np.eye(5))
+    with pytest.raises(ValueError, match="both"):
+        GradientMapAiding(path="m.nc", map_error_sigma=0.3)

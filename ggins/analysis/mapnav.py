@@ -50,7 +50,9 @@ PROGRESS_TOPIC = cons.PROGRESS_TOPIC
 class MapSpec:
     """The map ``ggins mapnav`` makes from a scenario: a square ``extent`` [m] wide with
     nodes ``spacing`` [m] apart, centred on the trajectory's (lat0, lon0), at ``heights``
-    [m]; white map error ``white_E`` [E] per node and component, drawn from ``seed``.
+    [m]; white map error ``white_E`` [E] per node and component, and a correlated part
+    ``correlated_E`` [E] of correlation length ``length`` [m], drawn from ``seed``; the
+    filter then carries map-error states (``with_map``).
     500 m nodes keep the interpolation error of the rough region at 0.014 E max,
     0.0009 E RMS (docs/mapnav.md), below a 0.1 E map's own error."""
     extent: float = 40000.0
@@ -58,10 +60,13 @@ class MapSpec:
     heights: tuple[float, ...] = (950.0, 1100.0)
     white_E: float = 0.1
     seed: int = 0
+    correlated_E: float = 0.0
+    length: float = 5000.0
 
     def __post_init__(self):
         object.__setattr__(self, "heights", tuple(float(h) for h in self.heights))
         if not (self.extent > 0 and 0 < self.spacing <= self.extent / 3 and self.white_E >= 0
+                and self.correlated_E >= 0 and self.length > 0
                 and self.heights and all(map(math.isfinite, self.heights))):
             raise ValueError(f"MapSpec: need extent > 0, 0 < spacing <= extent/3 [m], "
                              f"white_E >= 0 [E] and finite heights, got {self}")
@@ -93,21 +98,31 @@ def map_for(scenario, spec: MapSpec, folder) -> Path:
         return path
     folder.mkdir(parents=True, exist_ok=True)
     lat, lon = gm.grid(lat0, lon0, spec.extent, spec.spacing)
-    m = gm.sample(field, lat, lon, spec.heights, gm.MapError(white=spec.white_E * EOTVOS),
-                  rng=np.random.default_rng([spec.seed, 0x6D6170]))
+    error = gm.MapError(white=spec.white_E * EOTVOS, correlated=spec.correlated_E * EOTVOS,
+                        length=spec.length)
+    m = gm.sample(field, lat, lon, spec.heights, error, rng=np.random.default_rng([spec.seed, 0x6D6170]))
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     m.to_netcdf(tmp)
     os.replace(tmp, path)                 # another process making the same map: same bytes
     return path
 
 
-def with_map(scenario, path):
-    """The scenario with its ``[aiding.gradient_map]`` reading ``path``."""
+def with_map(scenario, path, spec: MapSpec | None = None):
+    """The scenario with its ``[aiding.gradient_map]`` reading ``path``; with a ``spec``
+    that has correlated error, its filter carries the map-error states, σ the map's and
+    τ = length / the trajectory's speed (``gradient_map.MapError.along_track``)."""
     a = scenario.aiding
     if a is None or a.gradient_map is None:
         raise ValueError(f"scenario {scenario.name}: no [aiding.gradient_map] section")
-    return dataclasses.replace(scenario, aiding=dataclasses.replace(
-        a, gradient_map=dataclasses.replace(a.gradient_map, path=str(path))))
+    g = dataclasses.replace(a.gradient_map, path=str(path))
+    if spec is not None and spec.correlated_E > 0:
+        speed = getattr(scenario.trajectory, "speed", None)
+        if not speed:
+            raise ValueError(f"scenario {scenario.name}: a correlated map error needs the "
+                             "trajectory's speed for its τ")
+        g = dataclasses.replace(g, map_error_sigma=spec.correlated_E,
+                                map_error_tau=spec.length / speed)
+    return dataclasses.replace(scenario, aiding=dataclasses.replace(a, gradient_map=g))
 
 
 # ------------------------------------------------------------------------------ the runs
@@ -220,7 +235,9 @@ class MapnavResult:
     def table(self) -> str:
         d, s, c = self.drms(), self.sigma_drms(), self.crlb_drms()
         lines = [f"Map navigation: {self.scenario}, N = {self.runs} runs of {self.t[-1]:g} s "
-                 f"(map {self.map_spec.spacing:g} m nodes, {self.map_spec.white_E:g} E white error)",
+                 f"(map {self.map_spec.spacing:g} m nodes, {self.map_spec.white_E:g} E white error"
+                 + (f", {self.map_spec.correlated_E:g} E correlated over {self.map_spec.length:g} m"
+                    if self.map_spec.correlated_E else "") + ")",
                  f"{'t [s]':>8} {'DRMS [m]':>10} {'filter σ [m]':>13} {'CRLB [m]':>10} {'DRMS/CRLB':>10}"]
         for i in _marks(self.t):
             lines.append(f"{self.t[i]:8g} {d[i]:10.3f} {s[i]:13.3f} "
@@ -252,7 +269,7 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
 
     if runs < 2:
         raise ValueError(f"runs must be at least 2, got {runs}")
-    sc = with_map(scenario, map_for(scenario, spec, folder))
+    sc = with_map(scenario, map_for(scenario, spec, folder), spec)
     seeds = np.arange(1, runs + 1)
     every = record_every or max(1, int(round(scenario.record_interval / scenario.step)))
     seconds = float(duration or scenario.duration)
@@ -405,7 +422,7 @@ def sweep(scenario, runs, folder, duration=None, spec=MapSpec(), noises=SWEEP_NO
             scenario.gradiometer, errors=errors))
         for m in map_errors:
             mspec = dataclasses.replace(spec, white_E=m)
-            configs.append((noise, m, with_map(sc, map_for(sc, mspec, folder))))
+            configs.append((noise, m, with_map(sc, map_for(sc, mspec, folder), mspec)))
         configs.append((noise, None, dataclasses.replace(
             sc, aiding=dataclasses.replace(sc.aiding, gradient_map=None))))
     tasks = [(sc, duration, s, m is None) for _, m, sc in configs for s in range(1, runs + 1)]

@@ -2,6 +2,7 @@
 against the CRLB (ggins.analysis.mapnav).
 
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
+                 [--map-correlated E [--map-length M]]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
                  [--sweep] [--no-progress]
 
@@ -42,6 +43,11 @@ def _parser() -> argparse.ArgumentParser:
                         "(default ./mapnav_maps)")
     p.add_argument("--map-error", type=positive_number, metavar="E", default=0.1,
                    help="white map error [E] (default 0.1)")
+    p.add_argument("--map-correlated", type=positive_number, metavar="E", default=None,
+                   help="a correlated map error [E] over --map-length, with map-error "
+                        "Gauss-Markov states in the filter (default none)")
+    p.add_argument("--map-length", type=positive_number, metavar="M", default=5000.0,
+                   help="its correlation length [m] (default 5000)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
     p.add_argument("--workers", type=count, default=2, metavar="N",
                    help="LocalCluster workers, at least 1 (default 2)")
@@ -96,7 +102,8 @@ def _main(args) -> int:
         writable_folder(Path(args.plot), "--plot")
     tell = print if args.json != "-" else (lambda *a: print(*a, file=sys.stderr))
     progress = not args.no_progress and sys.stderr.isatty()
-    spec = mn.MapSpec(white_E=args.map_error)
+    spec = mn.MapSpec(white_E=args.map_error, correlated_E=args.map_correlated or 0.0,
+                      length=args.map_length)
     if args.sweep:
         doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
                        scheduler=args.scheduler, n_workers=args.workers, progress=progress)

@@ -70,8 +70,13 @@ class AidedState(NamedTuple):
 
 def filter_layout(aiding: Aiding) -> em.FilterLayout:
     """The filter state's layout for an Aiding section: the 27 error states and the baro
-    bias, then the optional blocks its configuration switches on."""
-    return em.DEFAULT_LAYOUT
+    bias, then the optional blocks its configuration switches on: ``MAP``, one map-error
+    Gauss–Markov state per matched component (``[aiding.gradient_map] map_error_*``)."""
+    layout = em.DEFAULT_LAYOUT
+    g = aiding.gradient_map
+    if g is not None and g.map_error_sigma > 0:
+        layout = layout.with_block("MAP", len(g.components))
+    return layout
 
 
 def initial_covariance(nav: Navigator, aiding: Aiding, layout=None) -> np.ndarray:
@@ -88,6 +93,9 @@ def initial_covariance(nav: Navigator, aiding: Aiding, layout=None) -> np.ndarra
     P[em.N_NAV:em.N, em.N_NAV:em.N] = f.bias_sigma**2 * (D @ D.T)
     if aiding.baro is not None:
         P[em.BH, em.BH] = aiding.baro.bias_sigma**2
+    if "MAP" in layout:                                # the map error's steady state
+        s = layout["MAP"]
+        P[s, s] = np.eye(s.stop - s.start) * (aiding.gradient_map.map_error_sigma * 1e-9)**2
     return P
 
 
@@ -298,7 +306,13 @@ class AidedNavigator:
         through F): the baro bias, a Gauss–Markov process."""
         b = self.aiding.baro
         a, q = kalman.gauss_markov(b.bias_sigma, b.bias_tau, dt) if b else (1.0, 0.0)
-        return [(em.BH, a, q)]
+        out = [(em.BH, a, q)]
+        if "MAP" in self.layout:                       # the map error along track
+            g, s = self.aiding.gradient_map, self.layout["MAP"]
+            a, q = kalman.gauss_markov(g.map_error_sigma * 1e-9, g.map_error_tau, dt)
+            eye = np.eye(s.stop - s.start)
+            out.append((s, a * eye, q * eye))
+        return out
 
     def _update(self, found, k, h):
         x = self.nav.get_state().report

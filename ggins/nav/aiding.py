@@ -152,10 +152,16 @@ class GradientMapAiding:
     """Map matching of the gradient the instrument measures itself (no sensor of its
     own: ``ggins.nav.measurements.GradientMapMatch``). path: the map's NetCDF file
     (``ggins.physics.gradient_map.load``); interval [s]: one decoded sample is matched
-    this often (a whole number of steps); components: the matched NED components."""
+    this often (a whole number of steps); components: the matched NED components;
+    map_error_sigma [E], map_error_tau [s]: the map's spatially correlated error as one
+    first-order Gauss–Markov state per component (as MagNav models its map error),
+    τ = correlation length / speed (``gradient_map.MapError.along_track``); 0: no
+    map-error states (the map's white error is in R either way)."""
     path: str = ""
     interval: float = 1.0
     components: tuple[str, ...] = ("nn", "ne", "nd", "ee", "ed")
+    map_error_sigma: float = 0.0
+    map_error_tau: float = 0.0
 
     def __post_init__(self):
         object.__setattr__(self, "components", tuple(self.components))
@@ -166,6 +172,11 @@ class GradientMapAiding:
         if not self.path:
             raise ValueError("aiding.gradient_map: path must name the map's NetCDF file")
         _check_common("aiding.gradient_map", self.interval, {}, 0.0, 0.0, ())
+        if not (self.map_error_sigma >= 0 and self.map_error_tau >= 0
+                and (self.map_error_sigma > 0) == (self.map_error_tau > 0)
+                and math.isfinite(self.map_error_sigma) and math.isfinite(self.map_error_tau)):
+            raise ValueError("aiding.gradient_map: map_error_sigma [E] and map_error_tau [s] "
+                             "must both be positive (map-error states) or both 0 (none)")
 
 
 @dataclass(frozen=True)

@@ -179,7 +179,9 @@ class GradientMapMatch(Measurement):
     decoding) and K the rotation of S's components to T_n's (``covariance``: R depends
     on the attitude unless Σ_S is isotropic, as it is for equal noise on the 18 channels).
     No update outside the map (``outside``). The map's correlated error is not in R:
-    it needs filter states of its own (``gradient_map.MapError.along_track``).
+    with a ``MAP`` block in the layout (``ggins.nav.aided.filter_layout``), one
+    Gauss–Markov state per component, map minus truth, enters y with H = I
+    (``gradient_map.MapError.along_track`` gives its σ and τ).
     """
 
     name, size, unit = "gradient_map", 6, "s⁻²"
@@ -194,6 +196,9 @@ class GradientMapMatch(Measurement):
         if S_covariance.shape != (6, 6) or not np.all(np.isfinite(S_covariance)):
             raise ValueError(f"{self.name}: S_covariance must be a finite 6 × 6 [s⁻⁴]")
         self.map, self.components = gradient_map, tuple(components)
+        if "MAP" in self.layout and self.layout["MAP"].stop - self.layout["MAP"].start != len(components):
+            raise ValueError(f"{self.name}: the layout's MAP block must have one state per "
+                             f"component ({len(components)})")
         self._pick = [COMPONENTS.index(c) for c in self.components]
         self.S_covariance = S_covariance
         w = gradient_map.error.white ** 2
@@ -251,4 +256,7 @@ class GradientMapMatch(Measurement):
             H[:, em.DW.start + j] = -ned_components(C_nb @ (W @ dW + dW @ W) @ C_nb.T)
         for k, e in enumerate(np.eye(6)):
             H[:, em.BS.start + k] = -ned_components(C_nb @ _symmetric(e) @ C_nb.T)
+        if "MAP" in self.layout:         # the map's correlated error, map minus truth: T_map's
+            for j, c in enumerate(self._pick):
+                H[c, self.layout["MAP"].start + j] = 1.0
         return y, H[self._pick]
