@@ -293,7 +293,7 @@ def crlb(scenario, duration=None, record_every=None):
     baro, star-tracker and map updates at their epochs, the map only on the map and
     after the navigator's start-up), but every Jacobian at the true state, driven by the
     noise-free decoded samples, and no update refused."""
-    from ggins.nav.aided import AidedNavigator, filter_layout, initial_covariance
+    from ggins.nav.aided import AidedNavigator, filter_layout
     from ggins.nav.measurements import BaroAltitude, GradientMapMatch, StarTracker
     from ggins.nav.navigator import ORDER, Navigator
     from ggins.physics.gradient_map import load
@@ -309,9 +309,10 @@ def crlb(scenario, duration=None, record_every=None):
     s0 = stream.at(0)[1]
     nav = Navigator(grad.L, scenario.omega_e, s0[0:3], s0[3:6], s0[6:9], s0[9:12], s0[12:16])
     layout = filter_layout(aiding)
-    P = initial_covariance(nav, aiding, layout)
-    # The filter's own pieces: its reading PSD and the transitions of its own blocks.
-    probe = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution)
+    # The filter's own pieces: its P0, reading PSD and the transitions of its own blocks.
+    probe = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution,
+                           spec=grad.errors.spec)
+    P = probe.P.copy()
     Qu = em.noise_intensity(nav, probe._reading_psd(h))
     D = em.decoding_matrix(nav)
     dyn = np.ix_(layout.dynamic_index, layout.dynamic_index)
@@ -353,7 +354,7 @@ def crlb(scenario, duration=None, record_every=None):
             P = kalman.update(np.zeros(layout.n), P, np.zeros(len(H)), H, m.covariance(x),
                               gate=math.inf).P
         if F is None or k - k_lin >= f_every:
-            F, B = em.system(nav, x, u)
+            F, B = em.system(nav, x, u, calibration="CAL" in layout)
             k_lin = k
     return np.arange(len(out)) * every * h, out
 
