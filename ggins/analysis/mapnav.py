@@ -456,3 +456,79 @@ def sweep_table(doc) -> str:
         lines.append(f"{r['sensor_noise_E_per_rtHz']:14g} {cells} "
                      f"{r['baro_star_tracker_drms_m']:11.3f} {r['free_inertial_drms_m']:14.3f}")
     return "\n".join(lines)
+
+
+# ------------------------------------------------------------------------ acquisition
+def acquire(scenario, seeds, folder, spec=MapSpec(), error=1000.0, seconds=60.0,
+            radius=1500.0, step=100.0):
+    """The batch profile match (``ggins.nav.acquisition``) from a horizontal start error
+    of ``error`` [m] in a direction drawn from each seed: ``seconds`` of free-inertial
+    flight from the wrong start, one measured gradient per ``[aiding.gradient_map]``
+    interval, matched over ±``radius`` at ``step``. Returns one dict per seed: the start
+    error and the fix's (N, E) [m], the error left, ok/why, evaluations and seconds."""
+    from ggins.nav.acquisition import profile_match
+    from ggins.nav.navigator import Navigator
+    from ggins.physics.earth import ecef_to_geodetic
+    from ggins.physics.gradient_map import load
+    from ggins.physics.rotation import skew
+    from ggins.physics.truth import TruthStream
+
+    sc = with_map(scenario, map_for(scenario, spec, folder), spec)
+    gmap = load(sc.aiding.gradient_map.path)
+    h, grad = sc.step, sc.gradiometer
+    every = int(round(sc.aiding.gradient_map.interval / h))
+    n = int(round(seconds / h))
+    stream = TruthStream(sc.truth(h), 0.0, h)
+    s0 = stream.at(0)[1]
+    C0 = C_en(s0[16], s0[17])
+    probe = Navigator(grad.L, sc.omega_e, s0[0:3], s0[3:6], s0[6:9], s0[9:12], s0[12:16])
+    D = em.decoding_matrix(probe)
+    sigma_S = math.sqrt(np.mean(np.diag(em.noise_intensity(probe, grad.errors.noise_psd)[3:9, 3:9])) / h)
+    sigma = math.hypot(sigma_S, gmap.error.white)
+    out = []
+    for seed in seeds:
+        angle = np.random.default_rng([int(seed), 0x61637121]).uniform(0.0, 2 * math.pi)
+        d_ne = error * np.array([math.cos(angle), math.sin(angle)])
+        nav = Navigator(grad.L, sc.omega_e, s0[0:3] + C0[:, :2] @ d_ne, s0[3:6], s0[6:9],
+                        s0[9:12], s0[12:16])
+        pos, T_e = [], []
+        for k in range(n):
+            readings = stream.at(k)[0]
+            if k % every == 0 and k >= every:
+                x = nav.get_state().report
+                W = skew(np.asarray(x[0:3]))
+                S = np.asarray(D @ readings)[3:9]
+                Sm = np.array([[S[0], S[3], S[4]], [S[3], S[1], S[5]], [S[4], S[5], S[2]]])
+                C = em.dcm(x[3:7])
+                pos.append(x[7:10])
+                T_e.append(C @ (Sm + W @ W) @ C.T)      # eq. 7: T = A + Ω² + Ω̇, sym part
+            nav.step(readings.tolist(), h)
+        lat, lon, hh = ecef_to_geodetic(np.array(pos))
+        fix = profile_match(gmap, lat, lon, hh, np.array(T_e), sigma,
+                            sc.aiding.gradient_map.components, radius=radius, step=step)
+        # the offset is on the N, E axes at the profile's first point: compare there
+        Cp = C_en(lat[0], lon[0])[:, :2]
+        true = Cp.T @ (C0[:, :2] @ d_ne)
+        out.append({"seed": int(seed), "start_error_ne_m": [float(v) for v in true],
+                    "fix_ne_m": [float(v) for v in fix.offset],
+                    "left_m": float(np.linalg.norm(fix.offset - true)), "ok": fix.ok,
+                    "why": fix.why, "cost": fix.cost, "expected": fix.expected,
+                    "runner_up": fix.runner_up, "evaluations": fix.evaluations,
+                    "seconds": fix.seconds})
+    return out
+
+
+def acquire_table(rows, name, error, seconds) -> str:
+    ok = [r for r in rows if r["ok"]]
+    lines = [f"Acquisition on {name}: a {error:g} m horizontal start error, a {seconds:g} s "
+             f"profile, {len(rows)} runs",
+             f"{'seed':>5} {'start N, E [m]':>20} {'fix N, E [m]':>20} {'left [m]':>9} "
+             f"{'J/χ²mean':>9} {'cost [s]':>9}  verdict"]
+    for r in rows:
+        lines.append(f"{r['seed']:5d} {r['start_error_ne_m'][0]:9.1f} {r['start_error_ne_m'][1]:9.1f}"
+                     f"  {r['fix_ne_m'][0]:9.1f} {r['fix_ne_m'][1]:9.1f} {r['left_m']:9.2f} "
+                     f"{r['cost'] / r['expected']:9.3f} {r['seconds']:9.2f}  {r['why']}")
+    lines.append(f"fixes: {len(ok)} of {len(rows)}; largest error left by a fix: "
+                 + (f"{max(r['left_m'] for r in ok):.2f} m" if ok else "none")
+                 + f"; {rows[0]['evaluations'] if rows else 0} map evaluations per match")
+    return "\n".join(lines)

@@ -4,7 +4,7 @@ against the CRLB (ggins.analysis.mapnav).
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
                  [--map-correlated E [--map-length M]]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
-                 [--sweep] [--no-progress]
+                 [--sweep | --acquire M] [--no-progress]
 
 Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
 with one line, before any run.
@@ -55,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", metavar="FILE", help="also write the statistics as JSON to FILE "
                    "('-': standard output, the table then going to standard error)")
     p.add_argument("--sweep", action="store_true", help="the sensor-noise x map-error table")
+    p.add_argument("--acquire", type=positive_number, metavar="M", default=None,
+                   help="instead: the batch profile match from a horizontal start error of "
+                        "M metres, --runs seeds, over --duration seconds (default 60)")
     p.add_argument("--no-crlb", action="store_true", help="skip the CRLB pass")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -104,7 +107,13 @@ def _main(args) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
     spec = mn.MapSpec(white_E=args.map_error, correlated_E=args.map_correlated or 0.0,
                       length=args.map_length)
-    if args.sweep:
+    if args.acquire is not None:
+        rows = mn.acquire(sc, range(1, args.runs + 1), args.maps, spec, error=args.acquire,
+                          seconds=args.duration or 60.0)
+        tell(mn.acquire_table(rows, sc.name, args.acquire, args.duration or 60.0))
+        doc = {"scenario": sc.name, "start_error_m": args.acquire,
+               "profile_s": args.duration or 60.0, "runs": rows}
+    elif args.sweep:
         doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
                        scheduler=args.scheduler, n_workers=args.workers, progress=progress)
         tell(mn.sweep_table(doc))
