@@ -94,10 +94,6 @@ class AnomalyField:
                              f"got a {type(gravity.base).__name__}")
         return cls(masses=gravity.anomalies, prisms=gravity.prisms, base=gravity.base)
 
-    def gravity_field(self, omega_e) -> GravityField:
-        """The truth's GravityField of the same bodies, rotating at omega_e [rad/s]."""
-        return GravityField(self.base, self.masses, omega_e, self.prisms)
-
     def anomaly(self, lat, lon, h):
         """ΔT (n, 6) [s⁻²] on the NED axes of each point, at geodetic lat, lon [rad], h [m]."""
         lat, lon, h = (np.atleast_1d(np.asarray(v, float)) for v in np.broadcast_arrays(lat, lon, h))
