@@ -167,3 +167,17 @@ def test_the_map_error_states_are_a_gauss_markov_block_seen_with_H_identity(maps
     np.testing.assert_array_equal(H[:, s], np.eye(5))
     with pytest.raises(ValueError, match="both"):
         GradientMapAiding(path="m.nc", map_error_sigma=0.3)
+
+
+@pytest.mark.slow
+def test_a_short_monte_carlo_over_the_rough_region(maps):
+    """4 runs of 60 s on two Dask workers: the horizontal ANEES inside its band, no
+    false fix, the DRMS within 1.5× the CRLB at the end, and the map used."""
+    sc = load("mapnav_rough")
+    res = mn.monte_carlo(sc, 4, SPEC, maps, duration=60.0, progress=False)
+    doc = res.to_json()
+    lo, hi = doc["anees"]["horizontal"]["band_95"]
+    assert lo < doc["anees"]["horizontal"]["time_mean"] < hi
+    assert doc["false_fix"]["runs"] == 0
+    assert doc["final"]["drms_over_crlb"] < 1.5
+    assert doc["measurements"]["gradient_map"]["accepted"] > 4 * 50
