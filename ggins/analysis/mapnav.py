@@ -107,21 +107,25 @@ def map_for(scenario, spec: MapSpec, folder) -> Path:
     return path
 
 
-def with_map(scenario, path, spec: MapSpec | None = None):
+def with_map(scenario, path, spec: MapSpec | None = None, white_states=False):
     """The scenario with its ``[aiding.gradient_map]`` reading ``path``; with a ``spec``
     that has correlated error, its filter carries the map-error states, σ the map's and
-    τ = length / the trajectory's speed (``gradient_map.MapError.along_track``)."""
+    τ = length / the trajectory's speed (``gradient_map.MapError.along_track``).
+    ``white_states``: the states model the white node error instead, as the spline
+    makes it seen along track: σ = white_E, τ = spacing / speed (nodes 500 m apart are
+    sampled every 200 m, so consecutive updates share most of it)."""
     a = scenario.aiding
     if a is None or a.gradient_map is None:
         raise ValueError(f"scenario {scenario.name}: no [aiding.gradient_map] section")
     g = dataclasses.replace(a.gradient_map, path=str(path))
-    if spec is not None and spec.correlated_E > 0:
+    if spec is not None and (spec.correlated_E > 0 or white_states):
         speed = getattr(scenario.trajectory, "speed", None)
         if not speed:
-            raise ValueError(f"scenario {scenario.name}: a correlated map error needs the "
-                             "trajectory's speed for its τ")
-        g = dataclasses.replace(g, map_error_sigma=spec.correlated_E,
-                                map_error_tau=spec.length / speed)
+            raise ValueError(f"scenario {scenario.name}: map-error states need the "
+                             "trajectory's speed for their τ")
+        sigma, length = ((spec.correlated_E, spec.length) if spec.correlated_E > 0
+                         else (spec.white_E, spec.spacing))
+        g = dataclasses.replace(g, map_error_sigma=sigma, map_error_tau=length / speed)
     return dataclasses.replace(scenario, aiding=dataclasses.replace(a, gradient_map=g))
 
 
@@ -262,14 +266,15 @@ def _marks(t):
 
 
 def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_every=None,
-                scheduler=None, n_workers=2, progress=True, with_crlb=True) -> MapnavResult:
+                scheduler=None, n_workers=2, progress=True, with_crlb=True,
+                white_states=False) -> MapnavResult:
     """N aided runs of ``scenario`` over its map (made into ``folder``) on dask, seeds
-    1 … N, and the CRLB along its truth."""
+    1 … N, and the CRLB along its truth (``white_states``: see ``with_map``)."""
     from ggins.analysis.montecarlo import run_tasks
 
     if runs < 2:
         raise ValueError(f"runs must be at least 2, got {runs}")
-    sc = with_map(scenario, map_for(scenario, spec, folder), spec)
+    sc = with_map(scenario, map_for(scenario, spec, folder), spec, white_states)
     seeds = np.arange(1, runs + 1)
     every = record_every or max(1, int(round(scenario.record_interval / scenario.step)))
     seconds = float(duration or scenario.duration)

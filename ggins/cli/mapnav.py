@@ -2,7 +2,7 @@
 against the CRLB (ggins.analysis.mapnav).
 
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
-                 [--map-correlated E [--map-length M]]
+                 [--map-correlated E [--map-length M]] [--map-states]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
                  [--sweep | --acquire M] [--no-progress]
 
@@ -48,6 +48,9 @@ def _parser() -> argparse.ArgumentParser:
                         "Gauss-Markov states in the filter (default none)")
     p.add_argument("--map-length", type=positive_number, metavar="M", default=5000.0,
                    help="its correlation length [m] (default 5000)")
+    p.add_argument("--map-states", action="store_true",
+                   help="map-error Gauss-Markov states for the white node error as the "
+                        "spline spreads it along track (sigma the map's, tau = spacing/speed)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
     p.add_argument("--workers", type=count, default=2, metavar="N",
                    help="LocalCluster workers, at least 1 (default 2)")
@@ -120,7 +123,8 @@ def _main(args) -> int:
     else:
         res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
                              scheduler=args.scheduler, n_workers=args.workers,
-                             progress=progress, with_crlb=not args.no_crlb)
+                             progress=progress, with_crlb=not args.no_crlb,
+                             white_states=args.map_states)
         tell(res.table())
         doc = res.to_json()
         if args.plot:
