@@ -75,10 +75,15 @@ class AidedState(NamedTuple):
 
 def filter_layout(aiding: Aiding) -> em.FilterLayout:
     """The filter state's layout for an Aiding section: the 27 error states and the baro
-    bias, then the optional blocks its configuration switches on (CAL, dynamic)."""
+    bias, then the optional blocks its configuration switches on: CAL (dynamic), and
+    MAP, one map-error Gauss–Markov state per matched component
+    (``[aiding.gradient_map] map_error_*``)."""
     layout = em.DEFAULT_LAYOUT
     if aiding.filter.calibration:
         layout = layout.with_block("CAL", em.N_CAL, dynamic=True)
+    g = aiding.gradient_map
+    if g is not None and g.map_error_sigma > 0:
+        layout = layout.with_block("MAP", len(g.components))
     return layout
 
 
@@ -115,6 +120,9 @@ def initial_covariance(nav: Navigator, aiding: Aiding, layout=None, spec=None) -
     if "CAL" in layout:
         cal = layout["CAL"]
         P[cal, cal] = em.calibration_covariance(nav, *calibration_sigmas(aiding, spec))
+    if "MAP" in layout:                                # the map error's steady state
+        s = layout["MAP"]
+        P[s, s] = np.eye(s.stop - s.start) * (aiding.gradient_map.map_error_sigma * 1e-9)**2
     return P
 
 
@@ -350,7 +358,13 @@ class AidedNavigator:
         through F): the baro bias, a Gauss–Markov process."""
         b = self.aiding.baro
         a, q = kalman.gauss_markov(b.bias_sigma, b.bias_tau, dt) if b else (1.0, 0.0)
-        return [(em.BH, a, q)]
+        out = [(em.BH, a, q)]
+        if "MAP" in self.layout:                       # the map error along track
+            g, s = self.aiding.gradient_map, self.layout["MAP"]
+            a, q = kalman.gauss_markov(g.map_error_sigma * 1e-9, g.map_error_tau, dt)
+            eye = np.eye(s.stop - s.start)
+            out.append((s, a * eye, q * eye))
+        return out
 
     def _update(self, found, k, h):
         x = self.nav.get_state().report
