@@ -37,6 +37,11 @@
  *             the blob cut) of a state after 8 steps, each deserialized; prints how
  *             many were accepted (the checksum must refuse every one).
  *
+ * The native GGAidedNavigator runs in the same host, compiled against a header
+ * "ggnav_variables.h" that names its variables (tests/test_native_aided.py): its
+ * READINGS.csv rows hold all its Real inputs (the readings, then the aiding), then its
+ * GGNAV_NBOOLEANS Boolean inputs (the aiding flags, 0 or 1), set before each step.
+ *
  * Every instance is terminated and freed, the library closed; exit status 0 when
  * every check passed, 1 otherwise (each failure is printed), 2 on a usage error.
  */
@@ -61,6 +66,12 @@
 
 #define NIN GGNAV_NINPUTS
 #define NOUT GGNAV_NOUTPUTS
+#ifdef GGNAV_NBOOLEANS             /* Boolean inputs after the Reals (the aided navigator) */
+#define NBOOL GGNAV_NBOOLEANS
+#else
+#define NBOOL 0
+#endif
+#define NCOL (NIN + NBOOL)         /* numbers per row of READINGS.csv after the time */
 #define H 0.01                     /* the readings' step [s], checked against the file */
 
 static struct {                    /* the FMU's functions, found by dlsym */
@@ -73,6 +84,7 @@ static struct {                    /* the FMU's functions, found by dlsym */
     fmi2ResetTYPE *reset;
     fmi2GetRealTYPE *get_real;
     fmi2SetRealTYPE *set_real;
+    fmi2SetBooleanTYPE *set_boolean;
     fmi2DoStepTYPE *do_step;
     fmi2GetFMUstateTYPE *get_state;
     fmi2SetFMUstateTYPE *set_state;
@@ -116,7 +128,7 @@ static void logger(fmi2ComponentEnvironment e, fmi2String instance, fmi2Status s
 
 /* ------------------------------------------------------------------ readings */
 
-typedef struct { long n; double *t, *a; } readings_t;     /* a: n rows of NIN */
+typedef struct { long n; double *t, *a; } readings_t;     /* a: n rows of NCOL */
 
 static int read_readings(const char *path, readings_t *r)
 {
@@ -133,7 +145,7 @@ static int read_readings(const char *path, readings_t *r)
         fclose(f);
         return 0;
     }
-    for (i = 0; i < NIN; i++) {    /* header names exactly the model's, in order */
+    for (i = 0; i < 18; i++) {     /* the 18 readings' names, in order */
         snprintf(want, sizeof want, ",\"a%d_%c\"", i / 3 + 1, "xyz"[i % 3]);
         if (!strstr(line, want)) {
             fprintf(stderr, "bare_host: %s: no column %s in the header\n", path, want + 1);
@@ -143,25 +155,25 @@ static int read_readings(const char *path, readings_t *r)
     }
     r->n = 0;
     r->t = malloc(cap * sizeof *r->t);
-    r->a = malloc(cap * NIN * sizeof *r->a);
+    r->a = malloc(cap * NCOL * sizeof *r->a);
     while (r->t && r->a && fgets(line, sizeof line, f)) {
         char *p = line, *end;
         if (r->n == cap) {
             cap *= 2;
             r->t = realloc(r->t, cap * sizeof *r->t);
-            r->a = realloc(r->a, cap * NIN * sizeof *r->a);
+            r->a = realloc(r->a, cap * NCOL * sizeof *r->a);
             if (!r->t || !r->a)
                 break;
         }
         r->t[r->n] = strtod(p, &end);
-        for (i = 0; i < NIN; i++) {
+        for (i = 0; i < NCOL; i++) {
             if (*end != ',') {
                 fprintf(stderr, "bare_host: %s: row %ld has fewer than %d readings\n", path,
-                        r->n + 1, NIN);
+                        r->n + 1, NCOL);
                 fclose(f);
                 return 0;
             }
-            r->a[r->n * NIN + i] = strtod(end + 1, &end);
+            r->a[r->n * NCOL + i] = strtod(end + 1, &end);
         }
         r->n++;
     }
@@ -206,9 +218,21 @@ static fmi2Status step(fmi2Component c, const readings_t *r, long k, double scal
     fmi2Status s;
     int i;
     for (i = 0; i < NIN; i++)
-        a[i] = r->a[k * NIN + i] * scale;
+        a[i] = r->a[k * NCOL + i] * scale;
     if (F.set_real(c, in_vr, NIN, a) != fmi2OK)
         return fmi2Error;
+#if NBOOL
+    {
+        fmi2ValueReference vb[NBOOL];
+        fmi2Boolean b[NBOOL];
+        for (i = 0; i < NBOOL; i++) {
+            vb[i] = (fmi2ValueReference)(GGNAV_FIRST_BOOLEAN + i);
+            b[i] = r->a[k * NCOL + NIN + i] != 0.0;
+        }
+        if (F.set_boolean(c, vb, NBOOL, b) != fmi2OK)
+            return fmi2Error;
+    }
+#endif
     s = F.do_step(c, r->t[k], H, fmi2True);
     if (F.get_real(c, out_vr, NOUT, out) != fmi2OK)
         return fmi2Error;
@@ -698,6 +722,7 @@ static int load(const char *fmu, host_lib *lib)
     FIND(reset, "fmi2Reset")
     FIND(get_real, "fmi2GetReal")
     FIND(set_real, "fmi2SetReal")
+    FIND(set_boolean, "fmi2SetBoolean")
     FIND(do_step, "fmi2DoStep")
     FIND(get_state, "fmi2GetFMUstate")
     FIND(set_state, "fmi2SetFMUstate")

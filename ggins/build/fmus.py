@@ -142,14 +142,20 @@ def build_vehicle(out_dir: str | Path) -> Path:
     return Path(fmu)
 
 
-def _navigator_reference_files(run, folder, fmi):
+def _navigator_reference_files(defaults, run, folder, fmi):
     from ggins.build import docs as fmudocs
     return fmudocs.write_reference_files(run, folder, fmi)
 
 
+def _aided_reference_files(defaults, run, folder, fmi):
+    from ggins.build import aided_reference
+    return aided_reference.write_reference_files(defaults, run, folder, fmi)
+
+
 #: Native model -> writer of the cross-check reference files beside its FMU:
-#: f(reference run, the FMU's folder, FMI version).
-REFERENCE_FILES = {"GGNavigator": _navigator_reference_files}
+#: f(navigator defaults, reference run, the FMU's folder, FMI version).
+REFERENCE_FILES = {"GGNavigator": _navigator_reference_files,
+                   "GGAidedNavigator": _aided_reference_files}
 
 
 def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None,
@@ -204,7 +210,7 @@ def build_fmus(out_dir: str | Path = DEFAULT_OUT, models=None, note=None,
                                                             docs(m.identifier, "native", fmi),
                                                             platforms=have, model=m.identifier)
                         if m.identifier in REFERENCE_FILES:
-                            REFERENCE_FILES[m.identifier](run, path.parent, fmi)
+                            REFERENCE_FILES[m.identifier](defaults, run, path.parent, fmi)
                         built[m.fmu(fmi).as_posix()] = path
                 except nativebuild.NativeBuildError as exc:
                     say(f"native {m.identifier} FMUs not built: {exc}")
