@@ -114,6 +114,7 @@ def _navigator(sc, choice: str | None, fmu_dir: Path | None,
     ``fmu_dir`` None: in process. ``native_problem``: why the native navigator could not
     be built from the current sources (said above by the build; its FMUs are then gone):
     a native choice stops, the default falls back to Python and says so."""
+    from ggins.master.plan import NATIVE_AIDED, native_aided_problem
     aidable = sc.aiding is not None and sc.motion_kind == "builtin"
     if choice is None:
         choice = "aided" if aidable else None
@@ -121,14 +122,17 @@ def _navigator(sc, choice: str | None, fmu_dir: Path | None,
         raise UsageError(f"--navigator aided: {sc.name} has no [aiding] section" if
                          sc.aiding is None else f"--navigator aided: {sc.name} has no "
                          "built-in trajectory (GGTruth makes the aiding measurements)")
-    if sc.aiding is not None and choice != "aided":
+    native_aided = aidable and choice in NATIVE_AIDED and fmu_dir is not None
+    if sc.aiding is not None and choice != "aided" and not native_aided:
         note(f"{sc.name}: the free-inertial navigator does not use the scenario's [aiding]")
     if fmu_dir is None:
         return choice, ("in-process aided navigator (ggins.nav.aided)" if choice == "aided"
                         else "in-process free-inertial navigator")
     if choice == "aided":
         return choice, "aided navigator GGAidedNavigator.fmu"
-    path = artifacts.navigator_fmu(fmu_dir, choice)
+    if native_aided and native_aided_problem(sc) is not None:
+        raise UsageError(f"--navigator {choice}: {native_aided_problem(sc)}")
+    path = artifacts.navigator_fmu(fmu_dir, choice, aided=native_aided)
     if not path.is_file():
         why = "it cannot be built from the current sources, see above" if native_problem \
             else "it needs a C compiler: cc"
@@ -138,6 +142,7 @@ def _navigator(sc, choice: str | None, fmu_dir: Path | None,
              "current sources (see above)")
     kind = "python" if path == fmu_dir / "GGNavigator.fmu" else \
         "native FMI 3.0" if choice == "native-fmi3" else "native"
+    kind += " aided" if native_aided else ""
     return choice or ("python" if kind == "python" else "native"), \
         f"{kind} navigator {path.relative_to(fmu_dir).as_posix()}"
 
@@ -420,10 +425,12 @@ def build_parser() -> argparse.ArgumentParser:
                    f"{timegrid.MAX_STEPS:,} steps, or when the results would not fit the "
                    "free disk space")
     r.add_argument("--navigator", choices=artifacts.NAVIGATORS, default=None,
-                   help="which navigator: aided (GGAidedNavigator, fed GGTruth's aiding; "
-                        "the default for a scenario with [aiding]), or the free-inertial "
-                        "GGNavigator: native (C, FMI 2.0; the default when built), "
-                        "native-fmi3 (C, FMI 3.0) or python (pythonfmu)")
+                   help="which navigator: aided (GGAidedNavigator, pythonfmu, fed GGTruth's "
+                        "aiding; the default for a scenario with [aiding]), or the "
+                        "free-inertial GGNavigator: native (C, FMI 2.0; the default when "
+                        "built), native-fmi3 (C, FMI 3.0) or python (pythonfmu); on a "
+                        "scenario with [aiding], native and native-fmi3 are the native "
+                        "GGAidedNavigator (C)")
     r.add_argument("--instrument", metavar="NAME", help="instrument preset (see 'ggins "
                    "instrument'), in place of the scenario's")
     r.set_defaults(func=cmd_run)

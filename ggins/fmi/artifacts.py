@@ -40,6 +40,7 @@ def native_fmu(model: str, fmi: int) -> Path:
     return Path("native") / f"fmi{fmi}" / f"{model}.fmu"
 
 
+AIDED_MODEL = "GGAidedNavigator"
 #: Where each native GGNavigator FMU goes, relative to the output folder, by FMI version.
 NATIVE_FMUS = {fmi: native_fmu(NAVIGATOR.identifier, fmi) for fmi in (2, 3)}
 
@@ -119,19 +120,26 @@ def imported_build_id() -> str:
 NAVIGATORS = ("native", "native-fmi3", "python", "aided")
 
 
-def navigator_fmu(fmu_dir: str | Path, navigator: str | None = None) -> Path:
+def navigator_fmu(fmu_dir: str | Path, navigator: str | None = None,
+                  aided: bool = False) -> Path:
     """The navigator FMU in fmu_dir: ``navigator`` "native" (native/fmi2/GGNavigator.fmu),
     "native-fmi3" (native/fmi3/GGNavigator.fmu), "python" (GGNavigator.fmu), "aided"
-    (GGAidedNavigator.fmu) or None: the native FMI 2.0 one when it is built, else Python."""
+    (GGAidedNavigator.fmu) or None: the native FMI 2.0 one when it is built, else Python.
+    ``aided``: the aided navigator, native ("native", "native-fmi3":
+    native/fmi{2,3}/GGAidedNavigator.fmu) or Python (any other choice)."""
     if navigator is None:
         navigator = "native" if (Path(fmu_dir) / NATIVE_FMUS[2]).is_file() else "python"
     if navigator not in NAVIGATORS:
         raise ValueError(f"navigator must be one of {', '.join(NAVIGATORS)}, got {navigator!r}")
+    fmi = 3 if navigator == "native-fmi3" else 2
+    if aided:
+        return Path(fmu_dir) / (native_fmu(AIDED_MODEL, fmi) if navigator.startswith("native")
+                                else f"{AIDED_MODEL}.fmu")
     if navigator == "python":
         return Path(fmu_dir) / "GGNavigator.fmu"
     if navigator == "aided":
-        return Path(fmu_dir) / "GGAidedNavigator.fmu"
-    return Path(fmu_dir) / NATIVE_FMUS[3 if navigator == "native-fmi3" else 2]
+        return Path(fmu_dir) / f"{AIDED_MODEL}.fmu"
+    return Path(fmu_dir) / NATIVE_FMUS[fmi]
 
 
 def fmu_build_id(fmu: str | Path) -> str | None:

@@ -87,7 +87,14 @@ def make_plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: st
                          "the FMUs (without --in-process)")
     if navigator is None and scenario.aiding is not None and kind == "builtin":
         navigator = "aided"                 # a scenario with [aiding] runs aided by default
-    nav_fmu = navigator_fmu(fmu_dir, navigator) if fmu else None
+    # A native choice on a scenario with [aiding] is the native aided navigator (FMUs).
+    native_aided = fmu and navigator in NATIVE_AIDED and scenario.aiding is not None \
+        and kind == "builtin"
+    if native_aided:
+        problem = native_aided_problem(scenario)
+        if problem is not None:
+            raise CosimError(problem)
+    nav_fmu = navigator_fmu(fmu_dir, navigator, aided=native_aided) if fmu else None
 
     def slave(path, name, outputs, inputs=(), parameters=None):
         part = FMUPart(Slave(path, name), outputs, inputs)
@@ -95,7 +102,7 @@ def make_plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: st
         part.slave.initialise(parameters or {})
         return part
 
-    aided = navigator == "aided"
+    aided = navigator == "aided" or native_aided
     if aided and (kind != "builtin" or scenario.aiding is None):
         raise CosimError(f"{scenario.name}: the aided navigator needs a scenario with "
                          "[aiding] and a built-in trajectory (GGTruth makes the aiding)")
@@ -158,6 +165,41 @@ def make_plan(scenario: Scenario, mode: str, fmu_dir: Path | None, navigator: st
     connect(system.inputs_of(NAV), parts)
     return RunPlan([parts[n] for n in system.order()], truth_state, h,
                    scenario.n_steps), nav_used
+
+
+#: The navigator choices that, on a scenario with [aiding], are the native aided one.
+NATIVE_AIDED = ("native", "native-fmi3")
+
+
+def native_aided_problem(scenario: Scenario) -> str | None:
+    """Why the native GGAidedNavigator (native/ggaided_*.c) cannot run ``scenario``'s
+    aiding as the Python would, naming the feature it does not mirror; None when it can.
+    The FMU's parameters hold the filter settings and each sensor's white noise
+    (aided_parameters): a gradient map, the filter states of a sensor bias (baro or GNSS
+    Gauss-Markov) and calibration states are not in the C."""
+    a = scenario.aiding
+    if a is None:
+        return f"{scenario.name}: no [aiding] section"
+    where = f"{scenario.name}: the native aided navigator does not mirror"
+    if a.gradient_map is not None:
+        return f"{where} the gradient-map measurement ([aiding.gradient_map]); run it " \
+            "with --navigator aided (Python)"
+    for name in ("baro", "gnss"):
+        sensor = getattr(a, name)
+        if sensor is not None and (sensor.bias_sigma or sensor.bias_tau):
+            return f"{where} a {name} bias ([aiding.{name}] bias_sigma, bias_tau); run it " \
+                "with --navigator aided (Python)"
+    extra = [f.name for f in dataclasses.fields(a.filter)
+             if f.name not in _MIRRORED_FILTER and getattr(a.filter, f.name) not in (None, 0, 0.0, False, ())]
+    if extra:
+        return f"{where} the filter settings {', '.join(extra)} ([aiding.filter]); run it " \
+            "with --navigator aided (Python)"
+    return None
+
+
+#: The FilterSettings the native aided navigator's parameters carry.
+_MIRRORED_FILTER = ("interval", "sigma_r", "sigma_v", "sigma_g", "sigma_att", "sigma_w",
+                    "bias_sigma", "noise_psd", "resolution")
 
 
 def aided_parameters(scenario: Scenario) -> dict[str, float]:
