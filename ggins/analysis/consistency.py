@@ -146,7 +146,7 @@ def _report(outputs):
 
 
 def run(scenario, *, duration=None, seed=None, record_every=None, free=False, log=None,
-        progress=None):
+        progress=None, navigator=None, fmu_dir=None):
     """An aided run of ``scenario`` (a ggins.master.scenario.Scenario with an [aiding] section).
 
     seed None: the scenario as written ([initial_errors], its biases and seeds).
@@ -154,7 +154,8 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     prior (in place of the scenario's), reading noise seed and aiding seed derived
     from s. progress: called as progress(seconds) with the simulated seconds done
     since its last call, every _PROGRESS_EVERY steps (the free-inertial run beside it
-    counts too). Returns an AidedRun.
+    counts too). navigator "native" or "native-fmi3": the native GGAidedNavigator FMU in
+    fmu_dir (ggins.analysis.native_aided) in place of ggins.nav.aided. Returns an AidedRun.
     """
     import time
 
@@ -186,19 +187,25 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     stream = TruthStream(truth, 0.0, h)
     start = _start(s0, e0)
     nav = Navigator(grad.L, scenario.omega_e, *start)
-    aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution, log=log)
+    if navigator in ("native", "native-fmi3"):
+        aided = _native(scenario, nav, start, navigator, fmu_dir)
+    else:
+        aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution,
+                               log=log)
+    report = aided.report if navigator in ("native", "native-fmi3") else \
+        (lambda: nav.get_state().report)
     sensors = AidingSensors(aiding, h)
     m = n // every + 1
     out = dict(truth=np.empty((m, 19)), outputs=np.empty((m, 19)), error=np.empty((m, em.N_FILTER)),
                P=np.empty((m, em.N_FILTER, em.N_FILTER)), gnss=np.zeros(m, bool))
-    true_bias = aided._D @ grad.errors.actual("bias").reshape(18)
+    true_bias = em.decoding_matrix(nav) @ grad.errors.actual("bias").reshape(18)
     baro_bias = lambda k: (sensors.bias("baro", k // sensors._every["baro"])[0]  # noqa: E731
                            if aiding.baro and aiding.baro.bias_sigma else 0.0)
 
     def record(i, k, state):
         out["truth"][i], out["outputs"][i] = state, aided.outputs()
         x = np.zeros(em.N_FILTER)                  # the true filter state
-        x[:em.N_NAV] = navigation_error(nav.get_state().report, state)
+        x[:em.N_NAV] = navigation_error(report(), state)
         x[em.N_NAV:em.N] = true_bias - aided.bias
         x[em.BH] = baro_bias(k)
         out["error"][i] = x - aided.e              # what the filter has not found
@@ -220,6 +227,9 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
             progress(_PROGRESS_EVERY * h / (2 if free else 1))
     cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     est, sig = aided.instrument_errors()
+    counts = {k: list(v) for k, v in aided.counts.items()}
+    if hasattr(aided, "close"):
+        aided.close()
     free_out, free_cost = None, None
     if free:
         fnav = Navigator(grad.L, scenario.omega_e, *start)
@@ -235,7 +245,21 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         free_cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
-                    out["gnss"], {k: list(v) for k, v in aided.counts.items()}, cost, free_cost)
+                    out["gnss"], counts, cost, free_cost)
+
+
+def _native(scenario, nav, start, navigator, fmu_dir):
+    """The native GGAidedNavigator of the scenario's aiding, from the start (r, v, g, w, q)."""
+    from ggins.analysis.native_aided import NativeAided, fmu_path
+    from ggins.fmi.variables import NAV_INIT_NAMES
+    from ggins.master.plan import aided_parameters, native_aided_problem
+    problem = native_aided_problem(scenario)
+    if problem is not None:
+        raise ValueError(problem)
+    values = [float(x) for part in start for x in part]
+    p = dict(zip(NAV_INIT_NAMES, values), L=nav.L, omega_e=nav.omega_e)
+    p.update(aided_parameters(scenario))
+    return NativeAided(fmu_path(fmu_dir, navigator), p)
 
 
 # ------------------------------------------------------------------ Monte-Carlo
@@ -249,10 +273,11 @@ def _report_progress(seconds: float) -> None:
         pass
 
 
-def _mc_task(scenario, duration, seed, record_every):
+def _mc_task(scenario, duration, seed, record_every, navigator=None, fmu_dir=None):
     """One Monte-Carlo run (a dask task): what the statistics need, small."""
     r = run(scenario, duration=duration, seed=seed, record_every=record_every,
-            log=lambda msg: None, progress=_report_progress)
+            log=lambda msg: None, progress=_report_progress, navigator=navigator,
+            fmu_dir=fmu_dir)
     ned = [r.ned(c[0]) for c in CHANNELS]
     sb = slice(em.N_NAV, em.N)
     eb, Pb = r.error[-1, sb], r.P[-1, sb, sb]
@@ -382,8 +407,10 @@ class ConsistencyResult:
 
 
 def monte_carlo(scenario, runs=20, duration=None, record_every=None, first_seed=1,
-                scheduler=None, n_workers=2, progress=True) -> ConsistencyResult:
-    """N aided runs of ``scenario`` with seeds first_seed … on dask.distributed."""
+                scheduler=None, n_workers=2, progress=True, navigator=None,
+                fmu_dir=None) -> ConsistencyResult:
+    """N aided runs of ``scenario`` with seeds first_seed … on dask.distributed
+    (``navigator``, ``fmu_dir``: as for ``run``)."""
     from ggins.analysis.montecarlo import run_tasks
 
     if runs < 2:
@@ -391,7 +418,8 @@ def monte_carlo(scenario, runs=20, duration=None, record_every=None, first_seed=
     seeds = np.arange(first_seed, first_seed + runs)
     every = record_every or max(1, int(round(1.0 / scenario.step)))
     seconds = float(duration or scenario.duration)
-    out = run_tasks(_mc_task, [(scenario, duration, int(s), every) for s in seeds],
+    out = run_tasks(_mc_task, [(scenario, duration, int(s), every, navigator,
+                               None if fmu_dir is None else str(fmu_dir)) for s in seeds],
                     scheduler=scheduler, n_workers=n_workers, progress=progress,
                     desc="consistency", topic=PROGRESS_TOPIC, total=runs * seconds)
     stack = lambda key: np.array([o[key] for o in out])  # noqa: E731

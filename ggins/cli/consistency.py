@@ -3,6 +3,7 @@
 
     ggins consistency SCENARIO [--runs N] [--duration S] [--plot DIR] [--json FILE|-]
                       [--scheduler ADDRESS | --workers N] [--no-progress]
+                      [--navigator python|native|native-fmi3] [--fmu-dir DIR]
 
 Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
 with one line, before any run.
@@ -43,6 +44,12 @@ def _parser() -> argparse.ArgumentParser:
                    "('-': standard output, the table then going to standard error)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (it counts "
                    "the simulated seconds of all runs, on standard error)")
+    p.add_argument("--navigator", choices=("python", "native", "native-fmi3"),
+                   default="python", help="the aided navigator: python (ggins.nav.aided, "
+                   "in process; the default) or the native GGAidedNavigator FMU, FMI 2.0 "
+                   "(native) or 3.0 (native-fmi3), built into --fmu-dir when missing")
+    p.add_argument("--fmu-dir", metavar="DIR", help="with a native --navigator: the FMU "
+                   "folder (default build/fmu)")
     return p
 
 
@@ -77,6 +84,9 @@ def _main(args) -> int:
     if sc.n_steps > timegrid.MAX_STEPS:
         raise UsageError(f"{sc.n_steps} steps per run, more than {timegrid.MAX_STEPS}: "
                          "a shorter --duration")
+    fmu_dir = None
+    if args.navigator != "python":
+        fmu_dir = _native_fmus(sc, args)
     if args.json and args.json != "-":
         writable_file(Path(args.json), "--json", "consistency.json")
     if args.plot:
@@ -92,7 +102,8 @@ def _main(args) -> int:
             bar = tqdm(total=sc.duration, desc=sc.name, bar_format=PROGRESS_FORMAT,
                        delay=PROGRESS_DELAY, file=sys.stderr)
         try:
-            r = run(sc, free=True, progress=bar.update if bar else None)
+            r = run(sc, free=True, progress=bar.update if bar else None,
+                    navigator=args.navigator, fmu_dir=fmu_dir)
         finally:
             if bar is not None:
                 bar.close()
@@ -107,7 +118,8 @@ def _main(args) -> int:
                 tell(f"plot: {path}")
     else:
         res = monte_carlo(sc, runs=args.runs, duration=sc.duration, scheduler=args.scheduler,
-                          n_workers=args.workers, progress=progress)
+                          n_workers=args.workers, progress=progress,
+                          navigator=args.navigator, fmu_dir=fmu_dir)
         tell(res.table())
         doc = res.to_json()
     if args.json:
@@ -118,3 +130,23 @@ def _main(args) -> int:
             Path(args.json).write_text(text + "\n", encoding="utf-8")
             tell(f"json: {Path(args.json).resolve()}")
     return EXIT_OK
+
+
+def _native_fmus(sc, args) -> Path:
+    """The FMU folder of a native --navigator, its FMUs built when missing or stale; a
+    UsageError when the scenario needs what the C does not mirror, or no FMU can be built."""
+    from ggins.analysis.native_aided import fmu_path
+    from ggins.build import fmus as fmubuild
+    from ggins.fmi.artifacts import DEFAULT_OUT
+    from ggins.master.plan import native_aided_problem
+    problem = native_aided_problem(sc)
+    if problem is not None:
+        raise UsageError(f"--navigator {args.navigator}: {problem}")
+    fmu_dir = Path(args.fmu_dir or DEFAULT_OUT).resolve()
+    writable_folder(fmu_dir, "--fmu-dir")
+    fmubuild.ensure_fmus(fmu_dir, note=lambda m: print(f"ggins consistency: {m}",
+                                                         file=sys.stderr))
+    if not fmu_path(fmu_dir, args.navigator).is_file():
+        raise UsageError(f"--navigator {args.navigator}: no native GGAidedNavigator in "
+                         f"{fmu_dir} (it needs a C compiler: cc)")
+    return fmu_dir
