@@ -244,6 +244,23 @@ static void linearise(gga_state *s, const double *a, long long k)
     s->cache_n = 0;
 }
 
+/* Every output finite (the navigator's, the sigmas, the biases, P): the FMU's check
+ * (fmu_src/ggaided_slave.py _advance), made here so a failed step is undone at once. */
+static int finite_outputs(const gga_state *s)
+{
+    double out[GGA_NOUTPUTS];
+    int i, j;
+    gga_outputs(s, out);
+    for (i = 0; i < GGA_NOUTPUTS; i++)
+        if (!isfinite(out[i]))
+            return 0;
+    for (i = 0; i < NF; i++)
+        for (j = 0; j < NF; j++)
+            if (!isfinite(s->d.P[i][j]))
+                return 0;
+    return 1;
+}
+
 /* AidedNavigator.step */
 int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample *z,
              gga_log log, void *context, char *err, size_t n)
@@ -297,6 +314,11 @@ int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample
         goto fail;
     if (k + 1 - s->d.k_lin >= s->d.every)
         propagate(s, k + 1, h);                /* P at the reported time at each interval's end */
+    if (!finite_outputs(s)) {
+        snprintf(err, n, "aided navigator: the step gives non-finite outputs at t = %.17g s "
+                 "(readings out of any physical range?)", (double)k * h);
+        goto fail;
+    }
     return 0;
 fail:
     memcpy(&s->d, &kept, sizeof kept);

@@ -94,7 +94,8 @@ int gga_init(gga_state *s, const double nav_par[18], const gga_settings *set, ch
 /* Back to the start, exactly (AidedNavigator.reset). */
 void gga_reset(gga_state *s);
 /* AidedNavigator.step: use the aiding sample z (NULL: none) of the current time, then
- * the 18 readings, and advance by h. 0, or nonzero with *s unchanged and why. */
+ * the 18 readings, and advance by h. 0, or nonzero with *s unchanged and why (also for
+ * a step whose outputs or covariance would not be finite, as the FMU refuses it). */
 int gga_step(gga_state *s, const double readings[GGNAV_NREADINGS], double h,
              const gga_sample *z, gga_log log, void *context, char *err, size_t n);
 /* The outputs (GGA_NOUTPUTS, see above): AidedNavigator.outputs, sigma,

@@ -354,7 +354,6 @@ static void refused(void *context, const char *message)
 gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
 {
     char why[MESSAGE_SIZE / 2], a[32], b[32];
-    gga_dynamic saved;
     gga_sample z;
     double expected, fixed;
     const double *aid = g->in + GGNAV_NREADINGS;   /* baro_h, gnss_r, gnss_v, st_q */
@@ -386,16 +385,12 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
     memcpy(z.gnss_r, aid + 1, sizeof z.gnss_r);
     memcpy(z.gnss_v, aid + 4, sizeof z.gnss_v);
     memcpy(z.st_q, aid + 7, sizeof z.st_q);
-    saved = g->nav.d;
-    if (gga_step(&g->nav, g->in, h, &z, refused, g, why, sizeof why) != 0
-        || !gg_outputs_of(&g->nav, g->out, why, sizeof why)) {
-        g->nav.d = saved;
-        g->nav.cache_n = 0;
-        gg_outputs_of(&g->nav, g->out, NULL, 0);      /* the restored state's: finite */
-        gg_format_double(t, a, sizeof a);
+    if (gga_step(&g->nav, g->in, h, &z, refused, g, why, sizeof why) != 0) {
+        gg_format_double(t, a, sizeof a);    /* the core undid the step (its outputs too) */
         gg_log(g, GG_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, why);
         return GG_DISCARD;
     }
+    gg_outputs_of(&g->nav, g->out, NULL, 0);      /* finite: checked by the core */
     return GG_OK;
 }
 

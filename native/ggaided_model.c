@@ -274,10 +274,50 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
+/* The nonzeros of an n x n row-major B, row by row (n <= 2 GGA_N). */
+typedef struct {
+    int start[2 * GGA_N + 1], col[4 * GGA_N * GGA_N];
+    double val[4 * GGA_N * GGA_N];
+} csr_t;
+
+static void csr_of(int n, const double *B, csr_t *c)
+{
+    int l, j, p = 0;
+    for (l = 0; l < n; l++) {
+        c->start[l] = p;
+        for (j = 0; j < n; j++)
+            if (B[l * n + j] != 0.0) {
+                c->col[p] = j;
+                c->val[p++] = B[l * n + j];
+            }
+    }
+    c->start[n] = p;
+}
+
+/* C = A B with B's nonzeros given: gga_matmul's sums, in its order, for a B used by
+ * many products (the Taylor terms' scaled M). */
+static void matmul_csr(int n, const double *A, const csr_t *B, double *C)
+{
+    int i, l, p;
+    for (i = 0; i < n * n; i++)
+        C[i] = 0.0;
+    for (i = 0; i < n; i++) {
+        double *c = C + i * n;
+        for (l = 0; l < n; l++) {
+            const double a = A[i * n + l];
+            if (a == 0.0)
+                continue;
+            for (p = B->start[l]; p < B->start[l + 1]; p++)
+                c[B->col[p]] = c[B->col[p]] + a * B->val[p];
+        }
+    }
+}
+
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
     double *term = work, *next = work + n * n, *scaled = work + 2 * n * n, norm = 0.0, div;
+    csr_t csr;
     int s = 0, i, j, k;
     for (i = 0; i < n; i++) {                 /* max row sum of |A| */
         double r = 0.0;
@@ -298,8 +338,9 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
     for (i = 0; i < n; i++)
         term[i * n + i] = E[i * n + i] = 1.0;
+    csr_of(n, scaled, &csr);
     for (k = 1; k <= 12; k++) {
-        gga_matmul(n, n, n, term, 0, scaled, 0, next);
+        matmul_csr(n, term, &csr, next);
         for (i = 0; i < n * n; i++) {
             term[i] = next[i] == 0.0 ? 0.0 : next[i] / k;   /* 0 / k is 0 */
             E[i] = E[i] + term[i];

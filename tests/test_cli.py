@@ -315,9 +315,12 @@ def test_build_and_validate(tmp_path, capsys):
     assert run_cli("validate", "--fmu-dir", d) == 0
     out = capsys.readouterr().out
     from ggins.build import cc as cbuild
-    native = 0 if cbuild.find_cc() is None else 2           # FMI 2.0 and 3.0 navigators
+    from ggins.build import native as nativebuild
+    # FMI 2.0 and 3.0 of each native model (GGNavigator, GGAidedNavigator, ...)
+    native = 0 if cbuild.find_cc() is None else 2 * len(nativebuild.NATIVE_MODELS)
     assert out.count(": valid") == len(fmubuild.SLAVES) + 1 + native == 5 + native
     assert ("native/fmi3/GGNavigator.fmu: valid" in out) == bool(native)
+    assert ("native/fmi3/GGAidedNavigator.fmu: valid" in out) == bool(native)
 
 
 def test_validate_never_builds_a_truncated_fmu_fails_and_stays_as_it_was(tmp_path, built_fmus,

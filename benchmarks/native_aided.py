@@ -1,0 +1,181 @@
+"""The native GGAidedNavigator's cost against the Python aided navigator, in one run.
+
+    python -m benchmarks.native_aided [--duration S] [--repeat N]
+                                      [--consistency-runs N] [--consistency-duration S]
+                                      [--no-consistency] [--json FILE]
+
+1. Per step: one 100 Hz step of the default flight aided by the default baro, GNSS and
+   star tracker (ggins.build.aided_reference: the FMU's own reference inputs, longer),
+   from GGAidedNavigator's default parameters, so both compute the same numbers:
+   - ``python_in_process``: ggins.nav.aided.AidedNavigator, step and the outputs the FMU
+     publishes (outputs, sigma, instrument_errors);
+   - ``native_bare_host``: the native FMI 2.0 FMU in the bare C host (tests/bare_host.c,
+     mode run: setReal of the 29 inputs, setBoolean of the 3 flags, doStep, getReal of
+     every output, the covariance included), CPU time per step per instance.
+   Each is the best of ``repeat`` runs, in CPU time; the ratio divides the two.
+2. ``ggins consistency aided_flight --runs N --duration S`` with ``--navigator native``
+   and with the Python navigator, each a child process, wall time (the Monte-Carlo runs
+   on two dask workers), and their ratio.
+
+The table goes to stderr, the JSON document to stdout (or --json FILE).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+BARE_HOST = REPO / "tests" / "bare_host.c"
+MODEL = "GGAidedNavigator"
+SHIM = "\n".join(["#include \"ggaided_variables.h\""] + [
+    f"#define GGNAV_{n} GGAIDED_{n}" for n in (
+        "MODEL_IDENTIFIER", "NINPUTS", "NOUTPUTS", "FIRST_INPUT", "FIRST_OUTPUT", "NSCALARS",
+        "VR_L", "NBOOLEANS", "FIRST_BOOLEAN")]) + "\n"
+
+
+def _inputs(duration: float):
+    """(reference run, aiding reals (n, 11), flags (n, 3)) of ``duration`` s."""
+    from ggins.build import aided_reference
+    from ggins.build import docs as fmudocs
+    from ggins.build import fmus as fmubuild
+    d = fmubuild.navigator_defaults()
+    run = fmudocs.reference_run(d, duration=duration)
+    reals, flags, _ = aided_reference.reference_outputs(d, run)
+    return d, run, reals, flags
+
+
+def python_in_process(duration: float, repeat: int = 3) -> dict:
+    """ggins.nav.aided in process: step and the published outputs per sample."""
+    from ggins.build import aided_reference
+    from ggins.fmi.aidingslave import aided_navigator
+    from ggins.nav.aiding import AidingSample
+    d, run, reals, flags = _inputs(duration)
+    rows = run.readings[:-1].tolist()
+    samples = [AidingSample.from_values(r, f) for r, f in zip(reals, flags)]
+    best = float("inf")
+    for _ in range(repeat):
+        a = aided_navigator(aided_reference._defaults(d), log=lambda m: None)
+        c0 = time.process_time()
+        for row, s in zip(rows, samples):
+            a.step(row, run.step, s)
+            y = a.outputs()
+            a.sigma(y[16], y[17])
+            a.instrument_errors()
+        best = min(best, time.process_time() - c0)
+    return {"steps": len(rows), "us_cpu_per_step": 1e6 * best / len(rows)}
+
+
+def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
+    """The native FMI 2.0 GGAidedNavigator in tests/bare_host.c, mode run (two instances,
+    compared bit for bit at every step)."""
+    from ggins.build import cc as cbuild
+    from ggins.fmi.artifacts import native_fmu
+    _, run, reals, flags = _inputs(duration)
+    work = Path(tempfile.mkdtemp(prefix="ggins-bench-aided-"))
+    try:
+        unzipped = work / "fmu"
+        shutil.unpack_archive(str(Path(fmu_dir) / native_fmu(MODEL, 2)), str(unzipped), "zip")
+        (work / "shim").mkdir()
+        (work / "shim" / "ggnav_variables.h").write_text(SHIM)
+        exe = cbuild.compile_program([BARE_HOST], work / "bare_host",
+                                     include_dirs=[work / "shim", unzipped / "sources"],
+                                     extra_flags=("-pthread",))
+        csv = work / "inputs.csv"
+        from ggins import INPUT_NAMES
+        from ggins.nav.aiding import AIDING_FLAGS, AIDING_REALS
+        np.savetxt(csv, np.column_stack([run.t, run.readings, reals, flags]), fmt="%.17g",
+                   delimiter=",", comments="", header=",".join(
+                       f'"{n}"' for n in ("time", *INPUT_NAMES, *AIDING_REALS, *AIDING_FLAGS)))
+        best = float("inf")
+        for _ in range(repeat):
+            p = subprocess.run([str(exe), str(unzipped), str(csv), "run"], capture_output=True,
+                               text=True, env={"PATH": "/usr/bin:/bin"}, timeout=1800)
+            m = re.search(r"([0-9.]+) us CPU", p.stdout)
+            if p.returncode != 0 or m is None:
+                raise RuntimeError(f"bare host failed (exit {p.returncode}): {p.stderr[-500:]}")
+            best = min(best, float(m.group(1)))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return {"steps": len(run.t) - 1, "instances": 2, "us_cpu_per_step": best,
+            "host": "tests/bare_host.c, mode run"}
+
+
+def consistency(fmu_dir, runs: int, duration: float) -> dict:
+    """``ggins consistency aided_flight`` with each navigator, wall time of each."""
+    out = {}
+    for nav in ("native", "python"):
+        cmd = [sys.executable, "-c", "import sys; from ggins.cli.command import main; "
+               "sys.exit(main(sys.argv[1:]))", "consistency", "aided_flight", "--runs",
+               str(runs), "--duration", repr(float(duration)), "--no-progress",
+               "--navigator", nav, "--json", "-"]
+        if nav != "python":
+            cmd += ["--fmu-dir", str(fmu_dir)]
+        w0 = time.perf_counter()
+        p = subprocess.run(cmd, capture_output=True, text=True, timeout=24 * 3600)
+        wall = time.perf_counter() - w0
+        if p.returncode != 0:
+            raise RuntimeError(f"ggins consistency --navigator {nav} failed: {p.stderr[-800:]}")
+        doc = json.loads(p.stdout)
+        out[nav] = {"wall_s": wall, "mean_nees": doc.get("mean_nees"),
+                    "command": "ggins " + " ".join(cmd[3:])}
+    out["ratio_python_over_native_wall"] = out["python"]["wall_s"] / out["native"]["wall_s"]
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m benchmarks.native_aided",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("--duration", type=float, default=60.0, help="per-step run [s]")
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--consistency-runs", type=int, default=20)
+    p.add_argument("--consistency-duration", type=float, default=600.0)
+    p.add_argument("--no-consistency", action="store_true")
+    p.add_argument("--fmu-dir", help="FMU folder (default: built into a temporary one)")
+    p.add_argument("--json", help="write the JSON document here (default stdout)")
+    args = p.parse_args(argv)
+    tmp = None
+    fmu_dir = Path(args.fmu_dir) if args.fmu_dir else None
+    if fmu_dir is None:
+        tmp = Path(tempfile.mkdtemp(prefix="ggins-bench-fmus-"))
+        fmu_dir = tmp
+    try:
+        from ggins.build import fmus as fmubuild
+        fmubuild.ensure_fmus(fmu_dir)
+        py = python_in_process(args.duration, args.repeat)
+        host = native_bare_host(fmu_dir, args.duration, args.repeat)
+        doc = {"duration_s": args.duration, "python_in_process": py, "native_bare_host": host,
+               "ratio_python_over_native_bare_host":
+                   py["us_cpu_per_step"] / host["us_cpu_per_step"]}
+        print(f"aided navigator, {args.duration:g} s at 100 Hz: Python in process "
+              f"{py['us_cpu_per_step']:.1f} us CPU/step, native in the bare C host "
+              f"{host['us_cpu_per_step']:.2f} us CPU/step: ratio "
+              f"{doc['ratio_python_over_native_bare_host']:.1f}", file=sys.stderr)
+        if not args.no_consistency:
+            c = consistency(fmu_dir, args.consistency_runs, args.consistency_duration)
+            doc["consistency"] = c
+            print(f"ggins consistency aided_flight --runs {args.consistency_runs} --duration "
+                  f"{args.consistency_duration:g}: native {c['native']['wall_s']:.1f} s, "
+                  f"python {c['python']['wall_s']:.1f} s wall: ratio "
+                  f"{c['ratio_python_over_native_wall']:.2f}", file=sys.stderr)
+        text = json.dumps(doc, indent=1)
+        if args.json:
+            Path(args.json).write_text(text + "\n")
+        else:
+            print(text)
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
