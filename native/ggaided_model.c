@@ -313,6 +313,24 @@ static void matmul_csr(int n, const double *A, const csr_t *B, double *C)
     }
 }
 
+/* C = B B from B's nonzeros alone: row i's nonzeros come in column order, so each
+ * element is summed in gga_matmul's order. */
+static void square_csr(int n, const csr_t *B, double *C)
+{
+    int i, p, q;
+    for (i = 0; i < n * n; i++)
+        C[i] = 0.0;
+    for (i = 0; i < n; i++) {
+        double *c = C + i * n;
+        for (p = B->start[i]; p < B->start[i + 1]; p++) {
+            const double a = B->val[p];
+            const int l = B->col[p];
+            for (q = B->start[l]; q < B->start[l + 1]; q++)
+                c[B->col[q]] = c[B->col[q]] + a * B->val[q];
+        }
+    }
+}
+
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
@@ -346,8 +364,9 @@ void gga_expm(int n, const double *A, double *E, double *work)
             E[i] = E[i] + term[i];
         }
     }
-    for (k = 0; k < s; k++) {
-        gga_matmul(n, n, n, E, 0, E, 0, next);
+    for (k = 0; k < s; k++) {                 /* E <- E E, both sides from E's nonzeros */
+        csr_of(n, E, &csr);
+        square_csr(n, &csr, next);
         memcpy(E, next, sizeof(double) * (size_t)n * (size_t)n);
     }
 }
