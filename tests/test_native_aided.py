@@ -610,3 +610,20 @@ def test_valgrind_finds_no_leak_with_unfreed_states(bare, aided):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "definitely lost: 0 bytes" in r.stderr or "no leaks are possible" in r.stderr, \
         r.stderr[-2000:]
+
+
+def test_scenarios_the_c_does_not_mirror_are_refused_by_name():
+    """Calibration states, a gradient map, a sensor bias model: refused, the feature named."""
+    import dataclasses
+    from ggins.master.plan import native_aided_problem
+    from ggins.master.scenario import load
+    from ggins.nav.aiding import GradientMapAiding
+    sc = load("aided_flight")
+    assert native_aided_problem(sc) is None
+    assert "calibration" in native_aided_problem(load("calibrated_flight"))
+    mapped = dataclasses.replace(sc, aiding=dataclasses.replace(
+        sc.aiding, gradient_map=GradientMapAiding(path="map.nc")))
+    assert "gradient-map" in native_aided_problem(mapped)
+    biased = dataclasses.replace(sc, aiding=dataclasses.replace(
+        sc.aiding, baro=dataclasses.replace(sc.aiding.baro, bias_sigma=1.0, bias_tau=60.0)))
+    assert "baro bias" in native_aided_problem(biased)

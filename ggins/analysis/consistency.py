@@ -12,6 +12,9 @@ right; averaged over N independent runs, N·NEES̄ is χ²(N n), so NEES̄ lies 
 [χ²_{0.025}(N n), χ²_{0.975}(N n)] / N at 95 % of the times. Each run of the
 Monte-Carlo draws its start error and its instrument biases from the filter's own
 prior and has its own reading and aiding noise (seed), so the prior is the truth.
+With ``[aiding.filter] calibration`` the scale factors and misalignments are drawn from
+the filter's calibration prior too, and the true calibration state vec(W) = vec(D E)
+comes from the truth's instrument (``error_model.calibration_state``).
 
     ggins consistency SCENARIO --runs N [--duration S] [--plot DIR] [--json FILE|-]
 """
@@ -24,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ggins.nav import error_model as em
-from ggins.nav.aided import AidedNavigator, initial_covariance
+from ggins.nav.aided import AidedNavigator, calibration_sigmas, initial_covariance
 from ggins.physics.earth import C_en
 from ggins.nav.aiding import AidingSensors
 from ggins.nav.navigator import Navigator
@@ -98,13 +101,15 @@ class AidedRun:
     """One aided run, every ``record_every`` steps from t = 0.
 
     t (m,) [s]; truth, outputs, free (m, 19): true state, aided outputs, free-inertial
-    outputs (None when not run); error (m, 28): the true filter state (navigated minus
+    outputs (None when not run); error (m, n): the true filter state (navigated minus
     true; for the decoded-sample biases, the part not yet taken out of the readings)
-    minus the filter's estimate of it; P (m, 28, 28);
-    bias (28 − 15,): the true decoded-sample biases and baro bias at the end;
+    minus the filter's estimate of it, n the filter layout's size; P (m, n, n);
+    bias (13,): the true decoded-sample biases and baro bias at the end;
     estimate (13,), estimate_sigma (13,): the filter's at the end; gnss (m,) bool:
     GNSS epochs inside the last record interval (False in an outage);
-    counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step.
+    counts: {measurement: [accepted, refused]}; us_per_step: aided cost per step;
+    calibration, calibration_estimate, calibration_sigma (36,): with the CAL block, the
+    true vec(W), the filter's estimate and 1-σ at the end (else None).
     """
     t: np.ndarray
     truth: np.ndarray
@@ -119,6 +124,9 @@ class AidedRun:
     counts: dict
     us_per_step: float
     free_us_per_step: float | None = None
+    calibration: np.ndarray | None = None
+    calibration_estimate: np.ndarray | None = None
+    calibration_sigma: np.ndarray | None = None
 
     def nees(self, block):
         """NEES (m,) of a block of the filter state (a BLOCKS name or a slice)."""
@@ -173,11 +181,18 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         e0 = scenario_error(scenario, s0)
     else:
         rng = np.random.default_rng([int(seed), 0x61696465])
-        P0 = initial_covariance(probe, aiding)
+        P0 = initial_covariance(probe, aiding, spec=grad.errors.spec)
         e0 = rng.multivariate_normal(np.zeros(em.N_NAV), P0[:em.N_NAV, :em.N_NAV])
         extra = rng.normal(0.0, aiding.filter.bias_sigma, 18)   # [m/s²], from the prior
+        drawn = {}
+        if aiding.filter.calibration:            # k, m from the filter's prior, not the spec
+            sk, sm = calibration_sigmas(aiding, grad.errors.spec)
+            drawn = dict(scale_factor=rng.normal(0.0, sk, (6, 3)),
+                         misalignment=rng.normal(0.0, sm, (6, 3, 2)),
+                         spec=dataclasses.replace(grad.errors.spec, scale_factor=0.0,
+                                                  misalignment=0.0))
         errors = dataclasses.replace(grad.errors, bias=tuple(extra),
-                                     seed=grad.errors.seed + 7919 * int(seed))
+                                     seed=grad.errors.seed + 7919 * int(seed), **drawn)
         grad = dataclasses.replace(grad, errors=errors)
         scenario = dataclasses.replace(scenario, gradiometer=grad,
                                        aiding=dataclasses.replace(aiding, seed=aiding.seed
@@ -187,27 +202,33 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
     stream = TruthStream(truth, 0.0, h)
     start = _start(s0, e0)
     nav = Navigator(grad.L, scenario.omega_e, *start)
-    if navigator in ("native", "native-fmi3"):
+    native = navigator in ("native", "native-fmi3")
+    if native:                             # the native FMU: the default layout, no CAL
         aided = _native(scenario, nav, start, navigator, fmu_dir)
     else:
         aided = AidedNavigator(nav, aiding, grad.errors.noise_psd, grad.errors.resolution,
-                               log=log)
-    report = aided.report if navigator in ("native", "native-fmi3") else \
-        (lambda: nav.get_state().report)
+                               log=log, spec=grad.errors.spec)
+    report = aided.report if native else (lambda: nav.get_state().report)
+    cal = aided.layout["CAL"] if not native and "CAL" in aided.layout else None
+    true_cal = None if cal is None else em.calibration_state(
+        nav, grad.errors.actual("scale_factor"), grad.errors.actual("misalignment"))
     sensors = AidingSensors(aiding, h)
     m = n // every + 1
-    out = dict(truth=np.empty((m, 19)), outputs=np.empty((m, 19)), error=np.empty((m, em.N_FILTER)),
-               P=np.empty((m, em.N_FILTER, em.N_FILTER)), gnss=np.zeros(m, bool))
+    nf = em.N_FILTER if native else aided.layout.n
+    out = dict(truth=np.empty((m, 19)), outputs=np.empty((m, 19)), error=np.empty((m, nf)),
+               P=np.empty((m, nf, nf)), gnss=np.zeros(m, bool))
     true_bias = em.decoding_matrix(nav) @ grad.errors.actual("bias").reshape(18)
     baro_bias = lambda k: (sensors.bias("baro", k // sensors._every["baro"])[0]  # noqa: E731
                            if aiding.baro and aiding.baro.bias_sigma else 0.0)
 
     def record(i, k, state):
         out["truth"][i], out["outputs"][i] = state, aided.outputs()
-        x = np.zeros(em.N_FILTER)                  # the true filter state
+        x = np.zeros(nf)                           # the true filter state
         x[:em.N_NAV] = navigation_error(report(), state)
         x[em.N_NAV:em.N] = true_bias - aided.bias
         x[em.BH] = baro_bias(k)
+        if cal is not None:
+            x[cal] = true_cal - aided.calibration
         out["error"][i] = x - aided.e              # what the filter has not found
         out["P"][i] = aided.P
 
@@ -227,8 +248,9 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
             progress(_PROGRESS_EVERY * h / (2 if free else 1))
     cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     est, sig = aided.instrument_errors()
+    cal_est, cal_sig = aided.calibration_errors() if cal is not None else (None, None)
     counts = {k: list(v) for k, v in aided.counts.items()}
-    if hasattr(aided, "close"):
+    if native:
         aided.close()
     free_out, free_cost = None, None
     if free:
@@ -245,7 +267,7 @@ def run(scenario, *, duration=None, seed=None, record_every=None, free=False, lo
         free_cost = (time.perf_counter() - t0) / max(n, 1) * 1e6
     return AidedRun(np.arange(m) * every * h, out["truth"], out["outputs"], free_out,
                     out["error"], out["P"], np.r_[true_bias, baro_bias(n)], est, sig,
-                    out["gnss"], counts, cost, free_cost)
+                    out["gnss"], counts, cost, free_cost, true_cal, cal_est, cal_sig)
 
 
 def _native(scenario, nav, start, navigator, fmu_dir):
