@@ -125,8 +125,10 @@ def consistency(fmu_dir, runs: int, duration: float) -> dict:
         if p.returncode != 0:
             raise RuntimeError(f"ggins consistency --navigator {nav} failed: {p.stderr[-800:]}")
         doc = json.loads(p.stdout)
-        out[nav] = {"wall_s": wall, "mean_nees": doc.get("mean_nees"),
-                    "command": "ggins " + " ".join(cmd[3:])}
+        out[nav] = {"wall_s": wall, "command": "ggins " + " ".join(cmd[3:]),
+                    "nees_time_mean": {b: v["time_mean"]
+                                       for b, v in doc["nees"]["blocks"].items()},
+                    "measurements": doc["measurements"]}
     out["ratio_python_over_native_wall"] = out["python"]["wall_s"] / out["native"]["wall_s"]
     return out
 
