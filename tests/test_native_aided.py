@@ -16,7 +16,6 @@ from __future__ import annotations
 import ctypes
 import math
 import shutil
-import struct
 import subprocess
 import zipfile
 from pathlib import Path
@@ -553,15 +552,6 @@ def test_failure_paths_and_the_hostile_sequences_in_a_bare_c_host(bare, aided, m
     r = run_host(exe, fmu, _readings(aided), mode)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "bare_host: ok" in r.stdout
-
-
-def _sanitizer_works(kind, tmp_path):
-    try:
-        cbuild.compile_program([HERE / "bare_host3.c"], tmp_path / f"probe_{kind}",
-                               include_dirs=[NATIVE], extra_flags=SANITIZE[kind])
-    except Exception:                     # noqa: BLE001 - the toolchain has no runtime
-        return False
-    return True
 
 
 def test_asan_ubsan_report_nothing_on_the_hostile_calls_and_a_fuzz(bare, aided):
