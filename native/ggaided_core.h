@@ -143,7 +143,8 @@ void gga_coordinates(const double q[4], double T[GGNAV_STATE_SIZE][GGA_N_NAV],
 void gga_decoding_matrix(double L, double D[GGA_NB][GGNAV_NREADINGS]);
 int gga_bias_to_readings(const double D[GGA_NB][GGNAV_NREADINGS],
                          double Dplus[GGNAV_NREADINGS][GGA_NB]);
-/* error_model.expm of an n x n row-major A into E (n <= 2 GGA_N); work: 3 n^2 doubles. */
+/* error_model.expm of an n x n row-major A into E (n <= 2 GGA_N); work: 3 n^2 doubles
+ * (A may be its last n^2, scaled there in place). */
 void gga_expm(int n, const double *A, double *E, double *work);
 /* error_model.discretise: Phi, Qd (27 x 27) over dt with F, B held, Q_u (12 x 12). */
 void gga_discretise(const double F[GGA_N][GGA_N], const double B[GGA_N][GGA_NB],
@@ -151,7 +152,8 @@ void gga_discretise(const double F[GGA_N][GGA_N], const double B[GGA_N][GGA_NB],
                     double Qd[GGA_N][GGA_N]);
 
 /* Row-major products in a fixed order: C (n x m) = A (n x k) B (k x m), every sum
- * from l = 0 up; transa/transb: use A^T (k x n stored) or B^T (m x k stored). */
+ * from l = 0 up; transa/transb: use A^T (k x n stored) or B^T (m x k stored); n, k, m
+ * <= GGA_NF. */
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C);
 

@@ -27,14 +27,20 @@ double gga_gate_threshold(int dof)
 /* C (n x m) = A (n x k) B (k x m), each element summed from l = 0 up (as a dot
  * product in order), skipping the exact zeros of A and of B: skipping a zero term
  * changes no sum (but the sign of a zero result), and the filter's matrices are mostly
- * structural zeros (expm's M has 219 nonzeros of 2916). A transposed operand is
- * copied out first. n, k, m <= 2 GGA_N. */
+ * structural zeros. A transposed operand is copied out first. n, k, m <= GGA_NF (the
+ * filter's products; expm's 54 x 54 ones have their own, ggaided_model.c), so the
+ * scratch stays small on the stack; larger sizes give NaN. */
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C)
 {
-    enum { MAX = 2 * GGA_N };
+    enum { MAX = GGA_NF };
     double At[MAX * MAX], Bt[MAX * MAX], val[MAX * MAX];
     int col[MAX * MAX], start[MAX + 1], i, j, l, p;
+    if (n > MAX || k > MAX || m > MAX) {
+        for (i = 0; i < n * m; i++)
+            C[i] = NAN;
+        return;
+    }
     if (transa) {
         for (i = 0; i < n; i++)
             for (l = 0; l < k; l++)

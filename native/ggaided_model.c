@@ -377,12 +377,14 @@ void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu
 {
     enum { M2 = 2 * N };
     static const int n = N;
-    double M[M2 * M2], E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N], E12[N * N];
-    double Q[N * N];
+    double E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N];
+    /* M in expm's third buffer (scaled there in place), E12 and Q in its first two once
+     * it is done: the stack a step needs stays under 200 kB. */
+    double *M = work + 2 * M2 * M2, *E12 = work, *Q = work + N * N;
     int i, j;
     gga_matmul(N, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);
     gga_matmul(N, NB, N, BQ, 0, &B[0][0], 1, G);
-    memset(M, 0, sizeof M);
+    memset(M, 0, sizeof(double) * M2 * M2);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
             M[i * M2 + j] = -F[i][j] * dt;
