@@ -79,9 +79,9 @@ class Group:
 
     ``elements``: the FMI 2.0 names, row-major; ``descriptions``: theirs, one each;
     ``description``: the FMI 3.0 variable's; ``shape``: its dimensions (() for a
-    scalar); ``start``: one value for every element, None (no start: outputs), or
-    FROM_BUILD (each element's start comes from the build's defaults, by FMI 2.0
-    name); ``summary``: the README's one-line meaning.
+    scalar); ``start``: one value for every element, a tuple of one value per element,
+    None (no start: outputs), or FROM_BUILD (each element's start comes from the
+    build's defaults, by FMI 2.0 name); ``summary``: the README's one-line meaning.
     """
 
     name: str
@@ -103,6 +103,8 @@ class Group:
                 raise ValueError(f"{self.name}: its start values come from the build "
                                  "(pass the defaults)")
             return [defaults[n] for n in self.elements]
+        if isinstance(self.start, tuple):
+            return list(self.start)
         return [self.start] * len(self.elements)
 
 
@@ -395,21 +397,25 @@ AIDED = Model(
 
 def _arrays(model: Model, arrays: dict, start=None) -> tuple:
     """``model``'s groups with runs of its scalars merged into FMI 3.0 arrays: ``arrays``
-    {array name: (its FMI 2.0 scalar names, in order; its description)}. The FMI 2.0
-    names, units and descriptions stay the scalars'; ``start``: that of every element
-    of an input whose scalars have none (FMI requires one)."""
-    first = {names[0]: (a, names, text) for a, (names, text) in arrays.items()}
-    members = {n for names, _ in arrays.values() for n in names}
+    {array name: (its FMI 2.0 scalar names, in order; its description[; its shape,
+    default one dimension])}. The FMI 2.0 names, units, descriptions and starts stay
+    the scalars'; ``start``: that of every element of an input whose scalars have none
+    (FMI requires one)."""
+    first = {spec[0][0]: (a, *spec) for a, spec in arrays.items()}
+    members = {n for spec in arrays.values() for n in spec[0]}
     out = []
     for g in model.groups:
         if g.name in first:
-            a, names, text = first[g.name]
-            parts = [model.group(n) for n in names]
+            a, names, text, *shape = first[g.name]
+            parts = [next(p for p in model.groups if p.elements == (n,)) for n in names]
             if len({(p.unit, p.causality, p.type) for p in parts}) != 1:
                 raise ValueError(f"{model.identifier}: {a} joins scalars of different kinds")
+            starts = tuple(p.start for p in parts)
             g = dataclasses.replace(g, name=a, elements=tuple(names),
                                     descriptions=tuple(p.description for p in parts),
-                                    description=text, shape=(len(names),))
+                                    description=text, shape=tuple(shape[0] if shape
+                                                                  else (len(names),)),
+                                    start=starts[0] if len(set(starts)) == 1 else starts)
         elif g.name in members:
             continue
         if g.causality == "input" and g.start is None and start is not None:
@@ -458,9 +464,10 @@ def _aided_native() -> Model:
                  (*reals, covariance, *flags))
 
 
-def _sensor_model() -> Model:
-    """GGSensor's table: ggins.physics.sensor's parameters, kinematic inputs, readings and
-    gravity outputs; then the Integer seed and the String earth."""
+def _sensor_scalars() -> Model:
+    """GGSensor's table, every variable a scalar: ggins.physics.sensor's parameters,
+    kinematic inputs, readings and gravity outputs; then the Integer seed and the String
+    earth."""
     from ggins.physics import earth, sensor
     whats = {p: (unit, what) for p, unit, what in sensor.KINEMATIC_GROUPS}
     # Input starts: at rest on the equator at Greenwich, body axes along ECEF (so the
@@ -490,6 +497,36 @@ def _sensor_model() -> Model:
                     "ellipsoid) or PointMass (mu, radius, sphere)", "the Earth model",
                     sensor.DEFAULT_EARTH, "String"),
         ))
+
+
+def _sensor_model() -> Model:
+    """GGSensor's table (:func:`_sensor_scalars`) with FMI 3.0 arrays: the kinematic
+    inputs r[3] … dw[3], gravity g[3], each per-accelerometer term (rows: triads 1-6,
+    columns: the axis x, y, z it measures; then the term's own axis). The readings are
+    ``a`` there, so the zonal radius ``a`` is ``zonal_radius`` in FMI 3.0; the FMI 2.0
+    scalars are :func:`_sensor_scalars`'s."""
+    from ggins.physics import instrument, sensor
+    scalars = _sensor_scalars()
+    arrays = {}
+    for term, what, tail in (("bias", "bias", ()),
+                             *((t.name, t.what, t.tail) for t in instrument.TERMS[1:])):
+        names = tuple(p.name for p in sensor.PARAMETERS
+                      if p.name.startswith(term) and p.name[len(term):][:1].isdigit())
+        unit = scalars.group(names[0]).unit
+        axes = {"misalignment": "; then the angle towards the next axis and the one after",
+                "position": "; then the offset's body x, y, z"}.get(term, "")
+        arrays[term] = (names, f"{what} of each accelerometer [{unit}] (rows: triads 1-6, "
+                        f"columns: the axis x, y, z it measures{axes})", (6, 3, *tail))
+    for prefix, unit, what in sensor.KINEMATIC_GROUPS:
+        names = tuple(n for n in sensor.KINEMATIC_NAMES if n.split("_")[0] == prefix)
+        comps = ", ".join(n[-1] for n in names)
+        arrays[prefix] = (names, f"{what}, component ({comps}) [{unit}]; the value at the "
+                          "current time")
+    arrays["g"] = (sensor.GRAVITY_NAMES, "gravity (gravitation + centrifugal) at O by the "
+                   "sensor's field, ECEF (x, y, z) [m/s2]")
+    groups = tuple(dataclasses.replace(g, name="zonal_radius") if g.elements == ("a",) else g
+                   for g in _arrays(scalars, arrays))
+    return dataclasses.replace(scalars, groups=groups)
 
 
 SENSOR = _sensor_model()
