@@ -182,18 +182,18 @@ def native_aided_problem(scenario: Scenario) -> str | None:
         return f"{scenario.name}: no [aiding] section"
     where = f"{scenario.name}: the native aided navigator does not mirror"
     if a.gradient_map is not None:
-        return f"{where} the gradient-map measurement ([aiding.gradient_map]); run it " \
-            "with --navigator aided (Python)"
+        return f"{where} the gradient-map measurement ([aiding.gradient_map]); use the " \
+            "Python aided navigator"
     for name in ("baro", "gnss"):
         sensor = getattr(a, name)
         if sensor is not None and (sensor.bias_sigma or sensor.bias_tau):
-            return f"{where} a {name} bias ([aiding.{name}] bias_sigma, bias_tau); run it " \
-                "with --navigator aided (Python)"
-    extra = [f.name for f in dataclasses.fields(a.filter)
-             if f.name not in _MIRRORED_FILTER and getattr(a.filter, f.name) not in (None, 0, 0.0, False, ())]
+            return f"{where} a {name} bias ([aiding.{name}] bias_sigma, bias_tau); use the " \
+                "Python aided navigator"
+    extra = [f.name for f in dataclasses.fields(a.filter) if f.name not in _MIRRORED_FILTER
+             and getattr(a.filter, f.name) not in (None, 0, 0.0, False, ())]
     if extra:
-        return f"{where} the filter settings {', '.join(extra)} ([aiding.filter]); run it " \
-            "with --navigator aided (Python)"
+        return f"{where} the filter settings {', '.join(extra)} ([aiding.filter]); use the " \
+            "Python aided navigator"
     return None
 
 
