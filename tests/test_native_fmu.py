@@ -956,8 +956,8 @@ def test_without_a_compiler_the_python_fmus_still_build(monkeypatch, tmp_path, c
     monkeypatch.setattr(cbuild, "find_cc", lambda: None)
     assert main(["build", "--out", str(tmp_path), "--no-systems"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["ggins: native GGNavigator, GGAidedNavigator FMUs not built: no C compiler "
-                   "(cc) on PATH"]
+    assert err == [f"ggins: native {', '.join(nativebuild.NATIVE_MODELS)} FMUs not built: "
+                   "no C compiler (cc) on PATH"]               # one line for every native model
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "GGAidedNavigator.fmu", "GGNavigator.fmu", "GGNavigator_in.csv", "GGNavigator_ref.csv",
         "GGNavigator_ref.opt", "GGSensor.fmu", "GGTruth.fmu", "RigidBodyVehicle.fmu"]
