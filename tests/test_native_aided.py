@@ -171,9 +171,10 @@ def aided_flight(steps):
     return p, rows(), h
 
 
-def compare_run(core, steps):
+def compare_run(core, steps, detail=None):
     """Run the Python and the C side by side; (worst relative difference per output,
-    scaled by the output's largest magnitude over the run, the final counts)."""
+    scaled by the output's largest magnitude over the run, the final counts). ``detail``:
+    a dict that gets the worst absolute differences and the scales too."""
     p, rows, h = aided_flight(steps)
     a, c = aided_navigator(p, log=lambda m: None), Core(core, p)
     scale, worst = np.zeros(N_OUT), np.zeros(N_OUT)
@@ -184,6 +185,8 @@ def compare_run(core, steps):
         scale, worst = np.maximum(scale, np.abs(yp)), np.maximum(worst, np.abs(yc - yp))
         assert c.counts() == python_counts(a), f"step {k}: another accept/refuse decision"
     np.testing.assert_allclose(c.covariance(), a.P, rtol=0, atol=1e-9 * np.abs(a.P).max())
+    if detail is not None:
+        detail.update(worst=worst, scale=scale, sigma=python_outputs(a)[N_OUT - 12:])
     return worst / np.where(scale > 0, scale, 1.0), c.counts()
 
 

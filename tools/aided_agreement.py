@@ -36,12 +36,18 @@ def main(argv=None) -> int:
             include_dirs=[t.NATIVE])))
         lib.gga_state_size.restype = ctypes.c_size_t
         w0 = time.perf_counter()
-        rel, counts = t.compare_run(lib, steps)
+        detail = {}
+        rel, counts = t.compare_run(lib, steps, detail)
     i = int(np.argmax(rel))
+    bias = slice(t.N_OUT - 24, t.N_OUT - 12)           # the estimated biases, then their σ
+    over_sigma = (detail["worst"][bias] / detail["sigma"]).max()
     print(f"{steps} steps ({seconds:g} s of aided_flight): largest relative difference "
           f"{rel.max():.3g} ({t.OUTPUTS[i]}); navigation outputs {rel[:19].max():.3g}; "
           f"counts (accepted, refused: baro, gnss_r, gnss_v, star_tracker) {counts}, the "
           f"same after every step; {time.perf_counter() - w0:.0f} s wall")
+    print(f"  {t.OUTPUTS[i]}: largest |C - Python| {detail['worst'][i]:.3g}, its largest "
+          f"|value| {detail['scale'][i]:.3g}; the bias estimates' largest difference over "
+          f"their final 1-sigma {over_sigma:.3g}")
     return 0 if rel.max() <= 1e-9 else 1
 
 
