@@ -274,10 +274,68 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
+/* The nonzeros of an n x n row-major B, row by row (n <= 2 GGA_N). */
+typedef struct {
+    int start[2 * GGA_N + 1], col[4 * GGA_N * GGA_N];
+    double val[4 * GGA_N * GGA_N];
+} csr_t;
+
+static void csr_of(int n, const double *B, csr_t *c)
+{
+    int l, j, p = 0;
+    for (l = 0; l < n; l++) {
+        c->start[l] = p;
+        for (j = 0; j < n; j++)
+            if (B[l * n + j] != 0.0) {
+                c->col[p] = j;
+                c->val[p++] = B[l * n + j];
+            }
+    }
+    c->start[n] = p;
+}
+
+/* C = A B with B's nonzeros given: gga_matmul's sums, in its order, for a B used by
+ * many products (the Taylor terms' scaled M). */
+static void matmul_csr(int n, const double *A, const csr_t *B, double *C)
+{
+    int i, l, p;
+    for (i = 0; i < n * n; i++)
+        C[i] = 0.0;
+    for (i = 0; i < n; i++) {
+        double *c = C + i * n;
+        for (l = 0; l < n; l++) {
+            const double a = A[i * n + l];
+            if (a == 0.0)
+                continue;
+            for (p = B->start[l]; p < B->start[l + 1]; p++)
+                c[B->col[p]] = c[B->col[p]] + a * B->val[p];
+        }
+    }
+}
+
+/* C = B B from B's nonzeros alone: row i's nonzeros come in column order, so each
+ * element is summed in gga_matmul's order. */
+static void square_csr(int n, const csr_t *B, double *C)
+{
+    int i, p, q;
+    for (i = 0; i < n * n; i++)
+        C[i] = 0.0;
+    for (i = 0; i < n; i++) {
+        double *c = C + i * n;
+        for (p = B->start[i]; p < B->start[i + 1]; p++) {
+            const double a = B->val[p];
+            const int l = B->col[p];
+            for (q = B->start[l]; q < B->start[l + 1]; q++)
+                c[B->col[q]] = c[B->col[q]] + a * B->val[q];
+        }
+    }
+}
+
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
     double *term = work, *next = work + n * n, *scaled = work + 2 * n * n, norm = 0.0, div;
+    csr_t csr;
     int s = 0, i, j, k;
     for (i = 0; i < n; i++) {                 /* max row sum of |A| */
         double r = 0.0;
@@ -298,15 +356,17 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
     for (i = 0; i < n; i++)
         term[i * n + i] = E[i * n + i] = 1.0;
+    csr_of(n, scaled, &csr);
     for (k = 1; k <= 12; k++) {
-        gga_matmul(n, n, n, term, 0, scaled, 0, next);
+        matmul_csr(n, term, &csr, next);
         for (i = 0; i < n * n; i++) {
             term[i] = next[i] == 0.0 ? 0.0 : next[i] / k;   /* 0 / k is 0 */
             E[i] = E[i] + term[i];
         }
     }
-    for (k = 0; k < s; k++) {
-        gga_matmul(n, n, n, E, 0, E, 0, next);
+    for (k = 0; k < s; k++) {                 /* E <- E E, both sides from E's nonzeros */
+        csr_of(n, E, &csr);
+        square_csr(n, &csr, next);
         memcpy(E, next, sizeof(double) * (size_t)n * (size_t)n);
     }
 }
@@ -317,12 +377,14 @@ void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu
 {
     enum { M2 = 2 * N };
     static const int n = N;
-    double M[M2 * M2], E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N], E12[N * N];
-    double Q[N * N];
+    double E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N];
+    /* M in expm's third buffer (scaled there in place), E12 and Q in its first two once
+     * it is done: the stack a step needs stays under 200 kB. */
+    double *M = work + 2 * M2 * M2, *E12 = work, *Q = work + N * N;
     int i, j;
     gga_matmul(N, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);
     gga_matmul(N, NB, N, BQ, 0, &B[0][0], 1, G);
-    memset(M, 0, sizeof M);
+    memset(M, 0, sizeof(double) * M2 * M2);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
             M[i * M2 + j] = -F[i][j] * dt;
