@@ -266,8 +266,17 @@ def test_30_s_of_aided_flight_agree_with_the_python(core):
 
 @pytest.mark.slow
 def test_2_h_of_aided_flight_agree_with_the_python(core):
-    rel, counts_ = compare_run(core, 720_000)
-    assert rel.max() <= 1e-9, dict(zip(OUTPUTS, rel))
+    """Every measurement decided alike at every step (compare_run) and the navigation
+    outputs within 1e-9 of their scale (measured: 7.9e-11). The filter's own outputs drift
+    further apart over 720,000 steps, numpy's BLAS summing in its own order: measured at
+    most 1.06e-6 of their scale (bs_zz, an estimate small against its uncertainty) and
+    8.4e-6 of the estimates' 1-σ; held here to 1e-5 and 1e-4."""
+    detail = {}
+    rel, counts_ = compare_run(core, 720_000, detail)
+    biases = slice(N_OUT - 24, N_OUT - 12)
+    assert rel[:19].max() <= 1e-9, dict(zip(OUTPUTS, rel))
+    assert rel.max() <= 1e-5, dict(zip(OUTPUTS, rel))
+    assert (detail["worst"][biases] / detail["sigma"]).max() <= 1e-4
 
 
 def test_unusable_measurements_are_refused_alike(core):
