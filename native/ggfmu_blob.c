@@ -133,7 +133,7 @@ static int take(ggfmu_reader *r, void *dst, size_t n, const char *what)
 
 static int expect_text16(ggfmu_reader *r, const char *want, const char *what, int is_model)
 {
-    uint16_t n;
+    uint16_t n = 0;
     char got[80], message[200];
     if (!take(r, &n, sizeof n, what))
         return 0;
@@ -162,8 +162,8 @@ static int expect_text16(ggfmu_reader *r, const char *want, const char *what, in
 static int read_field(ggfmu_reader *r, int field, uint32_t *count, const unsigned char **data)
 {
     const char *name = r->fields[field].name;
-    unsigned char name_len;
-    char type;
+    unsigned char name_len = 0;
+    char type = 0;
     size_t bytes;
     if (!take(r, &name_len, 1, name))
         return 0;
@@ -188,7 +188,7 @@ int ggfmu_read(ggfmu_reader *r, uint32_t nfields, uint32_t count[], const unsign
 {
     unsigned char digest[GGFMU_DIGEST_SIZE];
     char magic[8], num[16];
-    uint32_t u, f;
+    uint32_t u = 0, f;
     /* Integrity first: the digest of everything before it. It catches accidental
      * corruption, not forgery (anyone can recompute it): the model's checks do that. */
     if (r->size < GGFMU_DIGEST_SIZE)
