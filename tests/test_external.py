@@ -408,8 +408,14 @@ def test_the_fmpy_script_gives_the_in_process_chains_errors_bit_for_bit(built_fm
     dv = np.linalg.norm(out[:, 3:6] - states[:, 3:6], axis=1)
     assert np.array_equal(ns["dr"], dr) and np.array_equal(ns["dv"], dv)
     assert printed == f"peak |dr| {dr[6:].max():.2e} m, |dv| {dv[6:].max():.2e} m/s\n"
-    if run == SCRIPT_RUN:                     # the README says what the script prints
-        assert f"It prints `{printed.strip()}`" in README.read_text(encoding="utf-8")
+    if run == SCRIPT_RUN:                     # the README says what the script prints:
+        # float-floor figures, whose last digit follows the machine's libm and numpy's
+        # SIMD loops (AVX-512 exp/log differ by an ulp), so held to 2 % each
+        said = re.search(r"It prints `peak \|dr\| (\S+) m, \|dv\| (\S+) m/s`",
+                         README.read_text(encoding="utf-8"))
+        assert said, "the README no longer says what the script prints"
+        assert float(said[1]) == pytest.approx(dr[6:].max(), rel=0.02)
+        assert float(said[2]) == pytest.approx(dv[6:].max(), rel=0.02)
     if sc.name == "flight":                   # and the built-in flight gives the same
         assert np.array_equal(chain(sc.trajectory, sc, n)[2], out)
 

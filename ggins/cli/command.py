@@ -125,6 +125,13 @@ def _navigator(sc, choice: str | None, fmu_dir: Path | None,
     native_aided = aidable and choice in NATIVE_AIDED and fmu_dir is not None
     if sc.aiding is not None and choice != "aided" and not native_aided:
         note(f"{sc.name}: the free-inertial navigator does not use the scenario's [aiding]")
+    if choice == "aided":
+        lacking = [what for what, on in (
+            ("the calibration states ([aiding.filter] calibration)", sc.aiding.filter.calibration),
+            ("the gradient map ([aiding.gradient_map])", sc.aiding.gradient_map is not None)) if on]
+        if lacking:
+            note(f"{sc.name}: GGAidedNavigator has no parameters for {' or '.join(lacking)}; "
+                 "this run goes without them (ggins consistency and ggins mapnav run them)")
     if fmu_dir is None:
         return choice, ("in-process aided navigator (ggins.nav.aided)" if choice == "aided"
                         else "in-process free-inertial navigator")
