@@ -95,7 +95,7 @@ const char *ggs_parameter_name(int i, char buf[GGS_NAME_SIZE]);
 /* Default value of Real parameter i. */
 double ggs_parameter_default(int i);
 
-/* sensor.build: a sensor from the parameter values, the Earth model and the seed.
+/* sensor.build: a sensor from the parameter values, the Earth model and the random seed.
  * Returns 0, or nonzero with a message naming the parameter in why[0..n). */
 int ggs_build(ggs_sensor *s, const double par[GGS_NPARAMETERS], int earth, uint64_t seed,
               int sampling, char *why, size_t n);

@@ -196,7 +196,7 @@ fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
 {
     INSTANCE(instance);
     if (nValues != nValueReferences)
-        return (fmi3Status)gs_unsupported(g, "fmi3GetInt64", "the seed is a scalar: one value "
+        return (fmi3Status)gs_unsupported(g, "fmi3GetInt64", "the random seed is a scalar: one value "
                                           "per value reference");
     return (fmi3Status)gs_get_seed(g, "fmi3GetInt64", 3, valueReferences, nValueReferences,
                                    values);
@@ -207,7 +207,7 @@ fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueRef
 {
     INSTANCE(instance);
     if (nValues != nValueReferences)
-        return (fmi3Status)gs_unsupported(g, "fmi3SetInt64", "the seed is a scalar: one value "
+        return (fmi3Status)gs_unsupported(g, "fmi3SetInt64", "the random seed is a scalar: one value "
                                           "per value reference");
     return (fmi3Status)gs_set_seed(g, "fmi3SetInt64", 3, valueReferences, nValueReferences,
                                    values);

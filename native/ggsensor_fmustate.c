@@ -237,7 +237,7 @@ static int read_state(ggfmu_reader *r, gs_values *v, const gs_host *host)
         || !get_int(r, F_K, count[F_K], data[F_K], &k))
         return 0;
     if (seed < 0)
-        return ggfmu_fail(r, "%s", "the seed is negative");
+        return ggfmu_fail(r, "%s", "the random seed is negative");
     v->seed = seed;
     if (count[F_EARTH] >= GS_EARTH_SIZE || memchr(data[F_EARTH], 0, count[F_EARTH]) != NULL)
         return ggfmu_fail(r, "%s", "the earth parameter is longer than 64 bytes or holds a "

@@ -235,7 +235,7 @@ static int mode_run(long n)
         const double L = 0.25;
         const fmi2Integer seed = 3;
         CHECK(F.set_real(a, &vr_L, 1, &L) == fmi2Error, "a parameter after initialisation");
-        CHECK(F.set_integer(a, &vr_seed, 1, &seed) == fmi2Error, "the seed after initialisation");
+        CHECK(F.set_integer(a, &vr_seed, 1, &seed) == fmi2Error, "the random seed after initialisation");
         CHECK(F.set_real(a, &vr_out[0], 1, &L) == fmi2Error, "an output");
     }
     CHECK(step(a, at + 6, NULL, oa) == fmi2OK && step(b, at + 6, NULL, ob) == fmi2OK

@@ -3,7 +3,7 @@ magnetic map matching: a Monte-Carlo of aided runs against the Cramér–Rao bou
 
 - **The map** (``MapSpec``, ``map_for``): made from the scenario's own ``[earth]`` (the
   truth's bodies, ``gradient_map.AnomalyField.of``), sampled on a square around the
-  trajectory's centre, with white map error drawn from a fixed seed; written once into a
+  trajectory's centre, with white map error drawn from a fixed random seed; written once into a
   folder under a name that hashes everything it depends on (deterministic, cached).
 - **The runs** (``monte_carlo``): ``ggins.analysis.consistency.run`` with seeds 1 … N
   (start error from the filter's prior, own reading and aiding noise), on

@@ -473,7 +473,7 @@ def flat_description(term, name):
 #: ``spec_<term>``.
 SCALARS = (
     *((f"spec_{t.name}", t.unit, f"1 sigma of every accelerometer's {t.name} "
-       f"[{t.unit}], drawn from the seed and added; 0: none") for t in TERMS),
+       f"[{t.unit}], drawn from the random seed and added; 0: none") for t in TERMS),
     ("noise_psd", NOISE_TERMS["noise_psd"], "white noise of every accelerometer, root "
      "two-sided PSD [m/s2/sqrt(Hz)], >= 0; 0: off"),
     ("bias_instability", "m/s2", "bias instability: Allan-deviation floor over the "
