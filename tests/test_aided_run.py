@@ -91,3 +91,16 @@ def test_ggins_run_aided_flight_60_s_reports_aided_errors_with_sigma(tmp_path, b
         assert abs(res.stats[f"err_r_{a}"].final) < 3 * res.stats[f"sig_r_{a}"].final, a
     assert res.stats["err_r"].final < 1.0                 # metres: GNSS-aided
     assert (out / "errors.png").stat().st_size > 10_000
+
+
+def test_a_run_says_what_the_aided_navigator_cannot_carry(tmp_path, capsys):
+    """GGAidedNavigator has no calibration parameters: ggins run says so, and that
+    ggins consistency runs them; a scenario without them gets no such line."""
+    assert cli.main(["run", "calibrated_flight", "--in-process", "--duration", "0.1",
+                     "--no-plot", "--no-progress", "--out", str(tmp_path / "c")]) == 0
+    err = capsys.readouterr().err
+    assert "calibrated_flight: GGAidedNavigator has no parameters for the calibration " \
+        "states ([aiding.filter] calibration); this run goes without them" in err
+    assert cli.main(["run", "aided_flight", "--in-process", "--duration", "0.1",
+                     "--no-plot", "--no-progress", "--out", str(tmp_path / "a")]) == 0
+    assert "has no parameters for" not in capsys.readouterr().err
