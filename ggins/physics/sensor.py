@@ -207,7 +207,7 @@ PARAMETER_RANGES = (
 ANOMALY_RANGES = (("mass", 1e22, "kg"), ("depth", 1e6, "m"))
 
 
-def _ranged(name):
+def _range_row(name):
     """The PARAMETER_RANGES row of a parameter: its own name, else the longest prefix
     that names a per-accelerometer block (bias1_x, scale_factor1_x_…), else None."""
     rows = {r[0]: r for r in PARAMETER_RANGES}
@@ -217,11 +217,15 @@ def _ranged(name):
     return max(blocks, key=lambda r: len(r[0]), default=None)
 
 
+#: Each Real parameter's range row (None: checked elsewhere, e.g. a buried mass's place).
+_RANGE_OF = {p.name: _range_row(p.name) for p in PARAMETERS}
+
+
 def parameter_problem(p) -> str | None:
     """None if the finite parameters {name: value} (every one of PARAMETERS) are inside
     PARAMETER_RANGES and ANOMALY_RANGES, else a message naming the first that is not."""
     for name, x in p.items():
-        row = _ranged(name)
+        row = _RANGE_OF.get(name)
         if row is not None and not row[1] <= abs(x) <= row[2]:
             _, lo, hi, unit = row
             return (f"parameter {name} = {x!r} {unit}: |{name}| must be in [{lo!r}, {hi!r}] "
