@@ -127,22 +127,17 @@ static void propagate(gga_state *s, long long k, double h)
     if (n <= 0)
         return;
     if (s->cache_n != n) {
-        double DDt[NB * NB], Qu[NB][NB], Phi27[N][N], Q27[N][N], a, q;
+        double DDt[NB * NB], Qu[NB][NB], a, q;
         const double psd = reading_psd(s, h);
         int i, j;
         gga_matmul(NB, NR, NB, &s->D[0][0], 0, &s->D[0][0], 1, DDt);   /* noise_intensity */
         for (i = 0; i < NB; i++)
             for (j = 0; j < NB; j++)
                 Qu[i][j] = psd * psd * DDt[i * NB + j];
-        gga_discretise((const double (*)[N])s->d.F, (const double (*)[NB])s->d.B,
-                       (const double (*)[NB])Qu, (double)n * h, Phi27, Q27);
         memset(s->Phi, 0, sizeof s->Phi);
         memset(s->Qd, 0, sizeof s->Qd);
-        for (i = 0; i < N; i++)
-            for (j = 0; j < N; j++) {
-                s->Phi[i][j] = Phi27[i][j];
-                s->Qd[i][j] = Q27[i][j];
-            }
+        gga_discretise((const double (*)[N])s->d.F, (const double (*)[NB])s->d.B,
+                       (const double (*)[NB])Qu, (double)n * h, &s->Phi[0][0], &s->Qd[0][0], NF);
         gga_gauss_markov(0.0, 0.0, (double)n * h, &a, &q);   /* the baro bias: a constant */
         s->Phi[BH][BH] = a;
         s->Qd[BH][BH] = q;

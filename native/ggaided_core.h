@@ -10,10 +10,11 @@
  *                      (coordinates, dcm, system, the decoding, expm, discretise)
  *   ggaided_core.c     ggins/nav/measurements.py and ggins/nav/aided.py
  *
- * Where both sides compute in one order the bits are the same (the Jacobians, the
- * solve, every scalar formula); numpy's matrix products (BLAS) have an order of their
- * own, so the filter agrees with the Python to rounding, not bit for bit
- * (tests/test_native_aided.py measures how far).
+ * Every product is summed in ggins.nav.linalg.matmul's fixed order (each element over
+ * k ascending from +0.0, one multiply and one add per term: compile with
+ * -ffp-contract=off), so the filter is the Python's inside linalg.fixed_order() bit for
+ * bit; the Python's default, numpy's products (BLAS), agrees with both to rounding
+ * (tests/test_native_aided.py, tools/aided_agreement.py).
  *
  * Not mirrored: the gradient-map measurement and the baro bias's Gauss-Markov
  * parameters (the FMU has neither; a baro bias is a random constant of sigma 0).
@@ -143,19 +144,23 @@ void gga_coordinates(const double q[4], double T[GGNAV_STATE_SIZE][GGA_N_NAV],
 void gga_decoding_matrix(double L, double D[GGA_NB][GGNAV_NREADINGS]);
 int gga_bias_to_readings(const double D[GGA_NB][GGNAV_NREADINGS],
                          double Dplus[GGNAV_NREADINGS][GGA_NB]);
-/* error_model.expm of an n x n row-major A into E (n <= 2 GGA_N); work: 3 n^2 doubles
- * (A may be its last n^2, scaled there in place). */
+/* error_model.expm of an n x n row-major A into E (n <= GGA_KMAX); work: 3 n^2
+ * doubles (A may be its last n^2, scaled there in place). */
 void gga_expm(int n, const double *A, double *E, double *work);
-/* error_model.discretise: Phi, Qd (27 x 27) over dt with F, B held, Q_u (12 x 12). */
+/* error_model.discretise(F, B, Q_u, dt, constants=GGA_NB): Phi, Qd (27 x 27, row
+ * stride ld >= 27) over dt with F, B held, Q_u (12 x 12): Van Loan on the 15
+ * navigation states, the biases' columns of Phi from exp(F dt). */
 void gga_discretise(const double F[GGA_N][GGA_N], const double B[GGA_N][GGA_NB],
-                    const double Qu[GGA_NB][GGA_NB], double dt, double Phi[GGA_N][GGA_N],
-                    double Qd[GGA_N][GGA_N]);
+                    const double Qu[GGA_NB][GGA_NB], double dt, double *Phi, double *Qd, int ld);
 
-/* Row-major products in a fixed order: C (n x m) = A (n x k) B (k x m), every sum
- * from l = 0 up; transa/transb: use A^T (k x n stored) or B^T (m x k stored); n, k, m
- * <= GGA_NF. */
+/* linalg.matmul: C (n x m) = A (n x k) B (k x m) row-major, each element summed over
+ * l = 0, 1, ... from +0.0; transa/transb: use A^T (k x n stored) or B^T (m x k stored);
+ * n, k, m <= GGA_NF. gga_product: the same without transb, for k <= GGA_KMAX and any
+ * n, m (the expm's products). */
+#define GGA_KMAX (2 * GGA_N)
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C);
+void gga_product(int n, int k, int m, const double *A, int transa, const double *B, double *C);
 
 #ifdef __cplusplus
 }

@@ -24,28 +24,50 @@ double gga_gate_threshold(int dof)
     return dof >= 1 && dof <= 6 ? GATE_THRESHOLDS[dof - 1] : NAN;
 }
 
-/* C (n x m) = A (n x k) B (k x m), each element summed from l = 0 up (as a dot
- * product in order), skipping the exact zeros of A and of B: skipping a zero term
- * changes no sum (but the sign of a zero result), and the filter's matrices are mostly
- * structural zeros. A transposed operand is copied out first. n, k, m <= GGA_NF (the
- * filter's products; expm's 54 x 54 ones have their own, ggaided_model.c), so the
- * scratch stays small on the stack; larger sizes give NaN. */
+/* ggins.nav.linalg.matmul's order: C (n x m) = A B, A row-major n x k (transa: its
+ * transpose stored, k x n), B row-major k x m, element (i, j) summed over l ascending
+ * from +0.0, one multiply and one add per term (compiled with -ffp-contract=off). A
+ * term with a_il = 0 is skipped and row l of B is read over its nonzero span only:
+ * adding +-0 to a sum started at +0.0 (never -0.0) changes nothing, so the sums are
+ * linalg.matmul's exactly (for finite operands), and the structural zeros of the
+ * filter's matrices (a block-triangular Van Loan matrix, the zero rows of the biases)
+ * cost nothing. Vectorising over j keeps every element's order. k <= GGA_KMAX. */
+void gga_product(int n, int k, int m, const double *A, int transa, const double *B, double *C)
+{
+    int lo[GGA_KMAX], hi[GGA_KMAX], i, j, l;
+    for (l = 0; l < k; l++) {                 /* row l of B is nonzero in [lo, hi) */
+        const double *b = B + (size_t)l * m;
+        for (lo[l] = 0; lo[l] < m && b[lo[l]] == 0.0; lo[l]++)
+            ;
+        for (hi[l] = m; hi[l] > lo[l] && b[hi[l] - 1] == 0.0; hi[l]--)
+            ;
+    }
+    for (i = 0; i < n; i++) {
+        double *c = C + (size_t)i * m;
+        for (j = 0; j < m; j++)
+            c[j] = 0.0;
+        for (l = 0; l < k; l++) {
+            const double a = transa ? A[(size_t)l * n + i] : A[(size_t)i * k + l];
+            const double *b = B + (size_t)l * m;
+            if (a == 0.0)
+                continue;
+            for (j = lo[l]; j < hi[l]; j++)
+                c[j] = c[j] + a * b[j];
+        }
+    }
+}
+
+/* gga_product with B^T too (transb: B stored m x k), for the filter's sizes: n, k, m
+ * <= GGA_NF (larger sizes give NaN). */
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C)
 {
-    enum { MAX = GGA_NF };
-    double At[MAX * MAX], Bt[MAX * MAX], val[MAX * MAX];
-    int col[MAX * MAX], start[MAX + 1], i, j, l, p;
-    if (n > MAX || k > MAX || m > MAX) {
+    double Bt[GGA_NF * GGA_NF];
+    int i, j, l;
+    if (n > GGA_NF || k > GGA_NF || m > GGA_NF) {
         for (i = 0; i < n * m; i++)
             C[i] = NAN;
         return;
-    }
-    if (transa) {
-        for (i = 0; i < n; i++)
-            for (l = 0; l < k; l++)
-                At[i * k + l] = A[l * n + i];
-        A = At;
     }
     if (transb) {
         for (l = 0; l < k; l++)
@@ -53,27 +75,7 @@ void gga_matmul(int n, int k, int m, const double *A, int transa, const double *
                 Bt[l * m + j] = B[j * k + l];
         B = Bt;
     }
-    for (l = 0, p = 0; l < k; l++) {          /* the nonzeros of B, row by row */
-        start[l] = p;
-        for (j = 0; j < m; j++)
-            if (B[l * m + j] != 0.0) {
-                col[p] = j;
-                val[p++] = B[l * m + j];
-            }
-    }
-    start[k] = p;
-    for (i = 0; i < n * m; i++)
-        C[i] = 0.0;
-    for (i = 0; i < n; i++) {
-        double *c = C + i * m;
-        for (l = 0; l < k; l++) {
-            const double a = A[i * k + l];
-            if (a == 0.0)
-                continue;
-            for (p = start[l]; p < start[l + 1]; p++)
-                c[col[p]] = c[col[p]] + a * val[p];
-        }
-    }
+    gga_product(n, k, m, A, transa, B, C);
 }
 
 /* ggins.nav.linalg.solve: Gaussian elimination with partial pivoting (the first row

@@ -274,78 +274,22 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
-/* The nonzeros of an n x n row-major B, row by row (n <= 2 GGA_N). */
-typedef struct {
-    int start[2 * GGA_N + 1], col[4 * GGA_N * GGA_N];
-    double val[4 * GGA_N * GGA_N];
-} csr_t;
-
-static void csr_of(int n, const double *B, csr_t *c)
-{
-    int l, j, p = 0;
-    for (l = 0; l < n; l++) {
-        c->start[l] = p;
-        for (j = 0; j < n; j++)
-            if (B[l * n + j] != 0.0) {
-                c->col[p] = j;
-                c->val[p++] = B[l * n + j];
-            }
-    }
-    c->start[n] = p;
-}
-
-/* C = A B with B's nonzeros given: gga_matmul's sums, in its order, for a B used by
- * many products (the Taylor terms' scaled M). */
-static void matmul_csr(int n, const double *A, const csr_t *B, double *C)
-{
-    int i, l, p;
-    for (i = 0; i < n * n; i++)
-        C[i] = 0.0;
-    for (i = 0; i < n; i++) {
-        double *c = C + i * n;
-        for (l = 0; l < n; l++) {
-            const double a = A[i * n + l];
-            if (a == 0.0)
-                continue;
-            for (p = B->start[l]; p < B->start[l + 1]; p++)
-                c[B->col[p]] = c[B->col[p]] + a * B->val[p];
-        }
-    }
-}
-
-/* C = B B from B's nonzeros alone: row i's nonzeros come in column order, so each
- * element is summed in gga_matmul's order. */
-static void square_csr(int n, const csr_t *B, double *C)
-{
-    int i, p, q;
-    for (i = 0; i < n * n; i++)
-        C[i] = 0.0;
-    for (i = 0; i < n; i++) {
-        double *c = C + i * n;
-        for (p = B->start[i]; p < B->start[i + 1]; p++) {
-            const double a = B->val[p];
-            const int l = B->col[p];
-            for (q = B->start[l]; q < B->start[l + 1]; q++)
-                c[B->col[q]] = c[B->col[q]] + a * B->val[q];
-        }
-    }
-}
-
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
     double *term = work, *next = work + n * n, *scaled = work + 2 * n * n, norm = 0.0, div;
-    csr_t csr;
     int s = 0, i, j, k;
-    for (i = 0; i < n; i++) {                 /* max row sum of |A| */
+    for (i = 0; i < n; i++) {                 /* linalg.row_sums, then their largest */
         double r = 0.0;
         for (j = 0; j < n; j++)
-            r += fabs(A[i * n + j]);
+            r = r + fabs(A[i * n + j]);
         if (r > norm)
             norm = r;
     }
-    if (norm > 0.5) {
-        s = (int)ceil(log2(norm)) + 1;
+    if (norm > 0.5) {                         /* linalg.ceil_log2: exact, no libm log2 */
+        int e;
+        const double f = frexp(norm, &e);
+        s = (f == 0.5 ? e - 1 : e) + 1;
         if (s < 0)
             s = 0;
     }
@@ -356,49 +300,74 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
     for (i = 0; i < n; i++)
         term[i * n + i] = E[i * n + i] = 1.0;
-    csr_of(n, scaled, &csr);
     for (k = 1; k <= 12; k++) {
-        matmul_csr(n, term, &csr, next);
+        gga_product(n, n, n, term, 0, scaled, next);
         for (i = 0; i < n * n; i++) {
-            term[i] = next[i] == 0.0 ? 0.0 : next[i] / k;   /* 0 / k is 0 */
+            term[i] = next[i] / k;
             E[i] = E[i] + term[i];
         }
     }
-    for (k = 0; k < s; k++) {                 /* E <- E E, both sides from E's nonzeros */
-        csr_of(n, E, &csr);
-        square_csr(n, &csr, next);
+    for (k = 0; k < s; k++) {                 /* E <- E E */
+        gga_product(n, n, n, E, 0, E, next);
         memcpy(E, next, sizeof(double) * (size_t)n * (size_t)n);
     }
 }
 
-/* error_model.discretise: Van Loan's method. */
-void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
-                    double Phi[N][N], double Qd[N][N])
+/* error_model.discretise without constants, on the first n states of F and B (n <=
+ * GGA_N_NAV): Van Loan's method, Phi and Qd n x n (row stride ld). */
+static void van_loan(int n, const double F[N][N], const double B[N][NB], const double Qu[NB][NB],
+                     double dt, double *Phi, double *Qd, int ld)
 {
-    enum { M2 = 2 * N };
-    static const int n = N;
-    double E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N];
+    enum { M2 = 2 * NN };
+    const int m2 = 2 * n;
+    double E[M2 * M2], work[3 * M2 * M2], BQ[NN * NB], G[NN * NN];
     /* M in expm's third buffer (scaled there in place), E12 and Q in its first two once
-     * it is done: the stack a step needs stays under 200 kB. */
-    double *M = work + 2 * M2 * M2, *E12 = work, *Q = work + N * N;
+     * it is done */
+    double *M = work + 2 * m2 * m2, *E12 = work, *Q = work + n * n;
     int i, j;
-    gga_matmul(N, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);
-    gga_matmul(N, NB, N, BQ, 0, &B[0][0], 1, G);
-    memset(M, 0, sizeof(double) * M2 * M2);
+    gga_matmul(n, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);       /* (B Q_u) B^T */
+    gga_matmul(n, NB, n, BQ, 0, &B[0][0], 1, G);
+    memset(M, 0, sizeof(double) * (size_t)m2 * (size_t)m2);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
-            M[i * M2 + j] = -F[i][j] * dt;
-            M[i * M2 + n + j] = G[i * n + j] * dt;
-            M[(n + i) * M2 + n + j] = F[j][i] * dt;
+            M[i * m2 + j] = -F[i][j] * dt;
+            M[i * m2 + n + j] = G[i * n + j] * dt;
+            M[(n + i) * m2 + n + j] = F[j][i] * dt;
         }
-    gga_expm(M2, M, E, work);
+    gga_expm(m2, M, E, work);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) {
-            Phi[i][j] = E[(n + j) * M2 + n + i];
-            E12[i * n + j] = E[i * M2 + n + j];
+            Phi[i * ld + j] = E[(n + j) * m2 + n + i];
+            E12[i * n + j] = E[i * m2 + n + j];
         }
-    gga_matmul(N, N, N, &Phi[0][0], 0, E12, 0, Q);
+    for (i = 0; i < n; i++)                   /* Phi (stride ld) into Q's place for the product */
+        for (j = 0; j < n; j++)
+            G[i * n + j] = Phi[i * ld + j];
+    gga_matmul(n, n, n, G, 0, E12, 0, Q);
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++)
-            Qd[i][j] = 0.5 * (Q[i * n + j] + Q[j * n + i]);
+            Qd[i * ld + j] = 0.5 * (Q[i * n + j] + Q[j * n + i]);
+}
+
+/* error_model.discretise(F, B, Q_u, dt, constants=12): the decoded-sample biases are
+ * random constants (zero rows of F and B): Van Loan on the 15 navigation states, and
+ * their columns of Phi from exp(F dt); they gather no noise. */
+void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
+                    double *Phi, double *Qd, int ld)
+{
+    double Fdt[N * N], E[N * N], work[3 * N * N];
+    int i, j;
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) {
+            Phi[i * ld + j] = i == j ? 1.0 : 0.0;
+            Qd[i * ld + j] = 0.0;
+        }
+    van_loan(NN, F, B, Qu, dt, Phi, Qd, ld);
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++)
+            Fdt[i * N + j] = F[i][j] * dt;
+    gga_expm(N, Fdt, E, work);
+    for (i = 0; i < NN; i++)
+        for (j = NN; j < N; j++)
+            Phi[i * ld + j] = E[i * N + j];
 }

@@ -1,9 +1,11 @@
 """The native GGAidedNavigator (issue 22): the C aided filter (native/ggaided_*.c) against
 the Python (ggins.nav.aided and its layers), and its FMI 2.0 and 3.0 FMUs.
 
-- The C core, through ctypes: the gate thresholds, the solve and the Jacobians bit for
-  bit; expm, Van Loan and a run of aided_flight to rounding (≤ 1e-9 relative on every
-  output, the same accept/refuse decision for every measurement): 30 s here, 2 h slow.
+- The C core, through ctypes, against the Python with its products in
+  ``ggins.nav.linalg``'s fixed order: the gate thresholds, the solve, the Jacobians, F,
+  B, expm, Van Loan and a run of aided_flight bit for bit (every output and P after
+  every step, every accept/refuse decision): 30 s here, 2 h slow; against numpy's
+  products (BLAS), to rounding.
 - The FMUs: validated, the Python's variables (FMI 3.0 as arrays, plus the covariance),
   the reference files reproduced, states that continue bit for bit and forged or
   mutated blobs refused, the parameter ranges; and in the bare C host (tests/bare_host.c,
@@ -171,23 +173,62 @@ def aided_flight(steps):
     return p, rows(), h
 
 
-def compare_run(core, steps, detail=None):
-    """Run the Python and the C side by side; (worst relative difference per output,
-    scaled by the output's largest magnitude over the run, the final counts). ``detail``:
-    a dict that gets the worst absolute differences and the scales too."""
+class Python:
+    """The Python aided navigator from GGAidedNavigator's parameters, with its products
+    in ``linalg``'s fixed order (``fixed``, the order of the C) or numpy's ``@``."""
+
+    def __init__(self, p, fixed=True):
+        self.fixed = fixed
+        with linalg.fixed_order(fixed):            # P0 and D⁺ are products too
+            self.a = aided_navigator(p, log=lambda m: None)
+
+    def step(self, readings, h, s: AidingSample):
+        with linalg.fixed_order(self.fixed):
+            self.a.step(readings, h, s)
+
+    def outputs(self):
+        with linalg.fixed_order(self.fixed):
+            return python_outputs(self.a)
+
+    def counts(self):
+        return python_counts(self.a)
+
+    def covariance(self):
+        return self.a.P
+
+
+def same_bits(a, b) -> bool:
+    """a and b hold the same doubles, bit for bit (−0.0 is not +0.0)."""
+    a, b = np.ascontiguousarray(a, float), np.ascontiguousarray(b, float)
+    return a.shape == b.shape and bool(np.all(a.view(np.uint64) == b.view(np.uint64)))
+
+
+def compare_run(make, steps, detail=None, exact=False):
+    """Run two aided navigators side by side on aided_flight, ``make`` = (reference,
+    other), each a callable of the parameters (``Python``, ``Core``); (worst difference
+    of each output relative to its largest magnitude over the run, the final counts).
+    The counts must agree after every step; with ``exact`` the outputs and P too, bit
+    for bit. ``detail``: a dict that gets the worst absolute differences, the scales and
+    the final sigmas of the bias estimates."""
     p, rows, h = aided_flight(steps)
-    a, c = aided_navigator(p, log=lambda m: None), Core(core, p)
+    ref, other = make[0](p), make[1](p)
     scale, worst = np.zeros(N_OUT), np.zeros(N_OUT)
     for k, (readings, sample) in enumerate(rows):
-        a.step(readings, h, sample)
-        c.step(readings, h, sample)
-        yp, yc = python_outputs(a), c.outputs()
-        scale, worst = np.maximum(scale, np.abs(yp)), np.maximum(worst, np.abs(yc - yp))
-        assert c.counts() == python_counts(a), f"step {k}: another accept/refuse decision"
-    np.testing.assert_allclose(c.covariance(), a.P, rtol=0, atol=1e-9 * np.abs(a.P).max())
+        ref.step(readings, h, sample)
+        other.step(readings, h, sample)
+        yr, yo = ref.outputs(), other.outputs()
+        scale, worst = np.maximum(scale, np.abs(yr)), np.maximum(worst, np.abs(yo - yr))
+        assert other.counts() == ref.counts(), f"step {k}: another accept/refuse decision"
+        if exact and not (same_bits(yo, yr) and same_bits(other.covariance(), ref.covariance())):
+            differ = [n for n, a, b in zip(OUTPUTS, yo, yr) if not same_bits(a, b)]
+            P_same = same_bits(other.covariance(), ref.covariance())
+            raise AssertionError(f"step {k} (t = {k * h:g} s): not bit-identical: outputs "
+                                 f"{differ or 'none'}; P {'the same' if P_same else 'differs'}")
+    P = ref.covariance()
+    np.testing.assert_allclose(other.covariance(), P, rtol=0, atol=1e-9 * np.abs(P).max())
     if detail is not None:
-        detail.update(worst=worst, scale=scale, sigma=python_outputs(a)[N_OUT - 12:])
-    return worst / np.where(scale > 0, scale, 1.0), c.counts()
+        detail.update(worst=worst, scale=scale, sigma=ref.outputs()[N_OUT - 12:])
+    return worst / np.where(scale > 0, scale, 1.0), other.counts()
 
 
 def test_the_gate_thresholds_are_the_pythons(core):
@@ -232,67 +273,86 @@ def test_the_jacobians_are_the_pythons_complex_step_bit_for_bit(core):
         assert np.array(ju).reshape(16, 12).tolist() == pu.tolist()
 
 
-def test_expm_and_van_loan_agree_with_the_python_and_scipy(core):
+#: The decoded-sample biases: random constants, the last 12 of the 27 states.
+BIASES = em.N - em.N_NAV
+
+
+def test_expm_and_van_loan_are_the_pythons_fixed_order_bit_for_bit(core):
+    """In linalg's fixed order, F, B, expm and Φ, Q_d (Van Loan on the navigation
+    states, the biases as constants) are the C's bit for bit; with numpy's products and
+    the whole Van Loan matrix they agree to rounding, and expm with scipy's."""
     nav = Navigator(0.1, 7.292115e-5, [6.4e6, 0, 0], [0, 0, 0], [-9.8, 0, 0], [0, 0, 7e-5],
                     [1, 0, 0, 0])
     x, u = _point(3)
-    F, B = em.system(nav, x, u)
     Fc, Bc = (_D * 729)(), (_D * 324)()
     core.gga_system(_D(nav.omega_e), (_D * 16)(*x), (_D * 12)(*u), Fc, Bc)
-    np.testing.assert_allclose(np.array(Fc).reshape(27, 27), F, rtol=1e-13, atol=1e-13 * abs(F).max())
-    np.testing.assert_allclose(np.array(Bc).reshape(27, 12), B, rtol=1e-13, atol=1e-13 * abs(B).max())
+    Fc_, Bc_ = np.array(Fc).reshape(27, 27), np.array(Bc).reshape(27, 12)
     Qu = em.noise_intensity(nav, 1e-12)
-    Phi, Qd = em.discretise(F, B, Qu, 0.1)
     Pc, Qc = (_D * 729)(), (_D * 729)()
-    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc)
-    np.testing.assert_allclose(np.array(Pc).reshape(27, 27), Phi, rtol=0, atol=1e-12 * abs(Phi).max())
-    np.testing.assert_allclose(np.array(Qc).reshape(27, 27), Qd, rtol=0, atol=1e-12 * abs(Qd).max())
-    M = np.random.default_rng(5).normal(size=(20, 20)) * 0.7
-    E, work = (_D * 400)(), (_D * 1200)()
-    core.gga_expm(20, (_D * 400)(*M.ravel()), E, work)
-    np.testing.assert_allclose(np.array(E).reshape(20, 20), em.expm(M), rtol=1e-12, atol=1e-12)
+    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc, 27)
+    Pc_, Qc_ = np.array(Pc).reshape(27, 27), np.array(Qc).reshape(27, 27)
+    rng = np.random.default_rng(5)
+    Ms = [rng.normal(size=(n, n)) * scale for n, scale in ((20, 0.7), (54, 0.05), (3, 4.0))]
+    expms = []
+    for M in Ms:
+        n = len(M)
+        E, work = (_D * (n * n))(), (_D * (3 * n * n))()
+        core.gga_expm(n, (_D * (n * n))(*M.ravel()), E, work)
+        expms.append(np.array(E).reshape(n, n))
+    with linalg.fixed_order():
+        F, B = em.system(nav, x, u)
+        assert same_bits(Fc_, F) and same_bits(Bc_, B)
+        Phi, Qd = em.discretise(F, B, em.noise_intensity(nav, 1e-12), 0.1, BIASES)
+        assert same_bits(Pc_, Phi) and same_bits(Qc_, Qd)
+        for M, E in zip(Ms, expms):
+            assert same_bits(E, em.expm(M))
+    F, B = em.system(nav, x, u)                        # numpy's products
+    np.testing.assert_allclose(Fc_, F, rtol=1e-13, atol=1e-13 * abs(F).max())
+    np.testing.assert_allclose(Bc_, B, rtol=1e-13, atol=1e-13 * abs(B).max())
+    Phi, Qd = em.discretise(F, B, Qu, 0.1)             # the whole 54 x 54 Van Loan matrix
+    np.testing.assert_allclose(Pc_, Phi, rtol=0, atol=1e-12 * abs(Phi).max())
+    np.testing.assert_allclose(Qc_, Qd, rtol=0, atol=1e-12 * abs(Qd).max())
+    np.testing.assert_allclose(expms[0], em.expm(Ms[0]), rtol=1e-12, atol=1e-12)
     scipy = pytest.importorskip("scipy.linalg")
-    np.testing.assert_allclose(em.expm(M), scipy.expm(M), rtol=1e-10, atol=1e-10)
+    for M, E in zip(Ms, expms):
+        np.testing.assert_allclose(E, scipy.expm(M), rtol=1e-10, atol=1e-10 * abs(E).max())
 
 
-def test_30_s_of_aided_flight_agree_with_the_python(core):
-    """Every output within 1e-9 of its scale, every measurement decided alike (GNSS, the
-    star tracker and a star-tracker fix refused by the gate at 3 s are in it)."""
-    rel, counts_ = compare_run(core, 3000)
+def test_30_s_of_aided_flight_are_the_pythons_fixed_order_bit_for_bit(core):
+    """Every output and P bit for bit after every step, every measurement decided alike
+    (GNSS, the star tracker and a star-tracker fix refused by the gate at 3 s are in it),
+    against the Python in linalg's fixed order; against numpy's products, to rounding."""
+    c = lambda p: Core(core, p)  # noqa: E731
+    rel, counts_ = compare_run((Python, c), 3000, exact=True)
+    assert rel.max() == 0.0
+    assert counts_[0] > 250 and counts_[2] > 25 and counts_[7] >= 1   # baro, GNSS, a refusal
+    rel, counts_ = compare_run((lambda p: Python(p, fixed=False), c), 1000)
     assert rel.max() <= 1e-9, dict(zip(OUTPUTS, rel))
     assert rel[:19].max() <= 1e-12                 # navigation: to the last bits
-    assert counts_[0] > 250 and counts_[2] > 25 and counts_[7] >= 1   # baro, GNSS, a refusal
 
 
 @pytest.mark.slow
-def test_2_h_of_aided_flight_agree_with_the_python(core):
-    """Every measurement decided alike at every step (compare_run) and the navigation
-    outputs within 1e-9 of their scale (measured: 7.9e-11). The filter's own outputs drift
-    further apart over 720,000 steps, numpy's BLAS summing in its own order: measured at
-    most 1.06e-6 of their scale (bs_zz, an estimate small against its uncertainty) and
-    8.4e-6 of the estimates' 1-σ; held here to 1e-5 and 1e-4."""
-    detail = {}
-    rel, counts_ = compare_run(core, 720_000, detail)
-    biases = slice(N_OUT - 24, N_OUT - 12)
-    assert rel[:19].max() <= 1e-9, dict(zip(OUTPUTS, rel))
-    assert rel.max() <= 1e-5, dict(zip(OUTPUTS, rel))
-    assert (detail["worst"][biases] / detail["sigma"]).max() <= 1e-4
+def test_2_h_of_aided_flight_are_the_pythons_fixed_order_bit_for_bit(core):
+    """Every output and P bit for bit after each of the 720,000 steps, every measurement
+    decided alike (tools/aided_agreement.py 7200 prints the same run's figures)."""
+    rel, counts_ = compare_run((Python, lambda p: Core(core, p)), 720_000, exact=True)
+    assert rel.max() == 0.0
 
 
 def test_unusable_measurements_are_refused_alike(core):
     p, rows, h = aided_flight(12)
-    a, c = aided_navigator(p, log=lambda m: None), Core(core, p)
+    a, c = Python(p), Core(core, p)
     for k, (readings, s) in enumerate(rows):
         if k >= 8:                 # after the start-up: a NaN fix and a non-unit quaternion
             s = s._replace(gnss_valid=True, gnss_r=(math.nan, 0.0, 0.0), st_valid=True,
                            st_q=(1.0, 0.1, 0.0, 0.0), baro_valid=True, baro_h=math.inf)
         a.step(readings, h, s)
         c.step(readings, h, s)
-        assert c.counts() == python_counts(a)
+        assert c.counts() == a.counts()
     assert c.counts() == [0, 4, 0, 4, 0, 4, 0, 4]    # gnss_v (0 m/s) by the gate, the rest unusable
     assert any("not a unit quaternion" in m for m in c.messages)
     assert any("above the chi-square gate" in m for m in c.messages)
-    np.testing.assert_allclose(c.outputs(), python_outputs(a), rtol=1e-12, atol=0)
+    assert same_bits(c.outputs(), a.outputs()) and same_bits(c.covariance(), a.covariance())
 
 
 def test_the_core_refuses_a_bad_step_and_changes_nothing(core):

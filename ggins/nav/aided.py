@@ -41,8 +41,8 @@ import numpy as np
 
 from ggins.nav import error_model as em
 from ggins.nav import kalman
+from ggins.nav.linalg import product
 from ggins.nav.aiding import NO_AIDING, Aiding, AidingSample
-from ggins.physics.earth import C_en
 from ggins.nav.measurements import (BaroAltitude, GnssPosition, GnssVelocity, GradientMapMatch,
                                     StarTracker)
 from ggins.nav.navigator import ORDER, Navigator, NavigatorState
@@ -50,6 +50,13 @@ from ggins.nav.navigator import ORDER, Navigator, NavigatorState
 _LOG = logging.getLogger(__name__)
 _Q = slice(3, 7)                      # the quaternion among the navigator's coordinates
 _FEEDBACK = slice(0, em.N)            # states reset into the navigator after each update
+
+
+def _local_level(lat, lon):
+    """C_en (3, 3) of ``ggins.physics.earth.C_en`` (columns north, east, down on E axes),
+    from math's sin and cos, the C library's that the native filter calls."""
+    sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
+    return np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
 
 
 class AidedState(NamedTuple):
@@ -114,7 +121,7 @@ def initial_covariance(nav: Navigator, aiding: Aiding, layout=None, spec=None) -
                      (em.PHI, f.sigma_att), (em.DW, f.sigma_w)):
         P[s, s] = np.eye(3) * sigma**2
     D = em.decoding_matrix(nav)
-    P[em.N_NAV:em.N, em.N_NAV:em.N] = f.bias_sigma**2 * (D @ D.T)
+    P[em.N_NAV:em.N, em.N_NAV:em.N] = f.bias_sigma**2 * product(D, D.T)
     if aiding.baro is not None:
         P[em.BH, em.BH] = aiding.baro.bias_sigma**2
     if "CAL" in layout:
@@ -218,7 +225,8 @@ class AidedNavigator:
         self.nav.set_state(NavigatorState(*st.nav).check())
         self.P, self.e = np.array(st.P).reshape(n, n), np.array(st.e)
         self.bias = np.array(st.bias)
-        self._offset = tuple((-(self._Dplus @ self.bias)).tolist()) if self.bias.any() else None
+        self._offset = tuple((-product(self._Dplus, self.bias)).tolist()) if self.bias.any() \
+            else None
         self._set_calibration(np.array(st.calibration, float))
         self._F = None if st.F is None else np.array(st.F).reshape(d, d)
         self._B = None if st.B is None else np.array(st.B).reshape(d, 12)
@@ -301,14 +309,14 @@ class AidedNavigator:
         if k % every or k < ORDER or m.outside(x) is not None:
             return a
         self._propagate(k, h)
-        self._update([("gradient_map", (self._D @ np.asarray(a, float))[3:9])], k, h)
+        self._update([("gradient_map", product(self._D, np.asarray(a, float))[3:9])], k, h)
         return self._corrected(readings)
 
     def _corrected(self, readings):
         """The readings with the fed-back biases (and calibration) taken out."""
         if self._unscale is not None:
             a = np.asarray(readings, float)
-            return (a + np.asarray(self._offset or 0.0) + self._unscale @ a).tolist()
+            return (a + np.asarray(self._offset or 0.0) + product(self._unscale, a)).tolist()
         return readings if self._offset is None else \
             [r + o for r, o in zip(readings, self._offset)]
 
@@ -316,7 +324,7 @@ class AidedNavigator:
         """Take vec(Ŵ) = w (36,) out of every later reading: a ↦ a − D⁺ Ŵ (D a)[0:3] (the
         decoded f_O of the raw reading: the bias's and Ŵ's own share are second order)."""
         self.calibration = w
-        self._unscale = -(self._Dplus @ w.reshape(12, 3) @ self._D[0:3]) if w.any() else None
+        self._unscale = -product(self._Dplus, w.reshape(12, 3), self._D[0:3]) if w.any() else None
 
     def _refuse(self, name, k, h, why):
         self.counts[name][1] += 1
@@ -325,7 +333,7 @@ class AidedNavigator:
 
     def _linearise(self, readings, k):
         x = self.nav.get_state().report
-        u = self._D @ np.asarray(readings, float)
+        u = product(self._D, np.asarray(readings, float))
         self._F, self._B = em.system(self.nav, x, u, calibration=self._calibrated)
         self._k_lin, self._cache = k, None
 
@@ -341,8 +349,8 @@ class AidedNavigator:
             return
         if self._cache is None or self._cache[0] != n:
             Qu = em.noise_intensity(self.nav, self._reading_psd(h))
-            Phi_d, Q_d = em.discretise(self._F, self._B, Qu, n * h,
-                                       em.N_CAL if self._calibrated else 0)
+            # the decoded-sample biases and CAL are random constants (zero rows of F, B)
+            Phi_d, Q_d = em.discretise(self._F, self._B, Qu, n * h, len(self._dynamic) - em.N_NAV)
             Phi, Qd = np.zeros((self.layout.n,) * 2), np.zeros((self.layout.n,) * 2)
             dyn = np.ix_(self._dynamic, self._dynamic)
             Phi[dyn], Qd[dyn] = Phi_d, Q_d
@@ -394,11 +402,11 @@ class AidedNavigator:
         if not e.any():
             return
         T, _ = em.coordinates(self.nav.get_state().report[_Q])
-        self.nav.correct((-(T @ e[:em.N_NAV])).tolist())
+        self.nav.correct((-product(T, e[:em.N_NAV])).tolist())
         db = e[em.N_NAV:em.N]
         if db.any():
             self.bias = self.bias + db
-            self._offset = tuple((-(self._Dplus @ self.bias)).tolist())
+            self._offset = tuple((-product(self._Dplus, self.bias)).tolist())
         self.e = self.e.copy()
         self.e[_FEEDBACK] = 0.0
 
@@ -414,9 +422,9 @@ class AidedNavigator:
         [rad/s]."""
         if lat is None:
             lat, lon = self.nav.outputs()[16:18]
-        C = C_en(lat, lon)
+        C = _local_level(lat, lon)
         P = self.P
-        ned = lambda s: np.sqrt(np.maximum(np.diag(C.T @ P[s, s] @ C), 0.0))  # noqa: E731
+        ned = lambda s: np.sqrt(np.maximum(np.diag(product(C.T, P[s, s], C)), 0.0))  # noqa: E731
         diag = np.sqrt(np.maximum(np.diag(P), 0.0))
         return {"r_ned": ned(em.DR), "v_ned": ned(em.DV), "att_ned": ned(em.PHI),
                 "g_e": diag[em.DG], "w_b": diag[em.DW]}

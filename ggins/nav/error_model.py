@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ggins.nav.linalg import solve
+from ggins.nav.linalg import ceil_log2, norm, product, row_sums, solve
 from ggins.nav.navigator import DECODED_SIZE, STATE_SIZE, Navigator
 
 DR, DV, DG, PHI, DW = (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 15))
@@ -140,7 +140,7 @@ def coordinates(q_eb):
 
     δq = ½ (0, φ) ⊗ q (C_nav = (I + [φ×]) C_true to first order), so φ = 2 vec(δq ⊗ q*).
     """
-    q = np.asarray(q_eb, float) / np.linalg.norm(q_eb)
+    q = np.asarray(q_eb, float) / norm(q_eb)
     conj = q * np.array([1.0, -1.0, -1.0, -1.0])
     T = np.zeros((STATE_SIZE, N_NAV))
     T[_W, DW] = T[_R, DR] = T[_V, DV] = T[_G, DG] = np.eye(3)
@@ -153,7 +153,7 @@ def coordinates(q_eb):
 
 def dcm(q_eb):
     """C_eb (3, 3) of a quaternion (4,), normalised as the navigator does."""
-    qw, qx, qy, qz = np.asarray(q_eb, float) / np.linalg.norm(q_eb)
+    qw, qx, qy, qz = np.asarray(q_eb, float) / norm(q_eb)
     return np.array([[qw*qw + qx*qx - qy*qy - qz*qz, 2*(qx*qy - qw*qz), 2*(qx*qz + qw*qy)],
                      [2*(qx*qy + qw*qz), qw*qw - qx*qx + qy*qy - qz*qz, 2*(qy*qz - qw*qx)],
                      [2*(qx*qz - qw*qy), 2*(qy*qz + qw*qx), qw*qw - qx*qx - qy*qy + qz*qz]])
@@ -188,17 +188,17 @@ def system(nav: Navigator, x, u, jacobians=None, calibration=False):
     T, Tinv = coordinates(x[_Q])
     n = N + (N_CAL if calibration else 0)
     F = np.zeros((n, n))
-    F[:N_NAV, :N_NAV] = Tinv @ jx @ T
+    F[:N_NAV, :N_NAV] = product(Tinv, jx, T)
     # φ is defined through the moving q: d/dt of T⁺ adds ½ (C_eb ω_rel) × φ, with
     # ω_rel = ω_b − C_ebᵀ ω_e the rate relative to the Earth (body axes).
     C = dcm(x[_Q])
-    w_rel = np.asarray(x[_W], float) - C.T @ np.array([0.0, 0.0, nav.omega_e])
-    F[PHI, PHI] += 0.5 * _skew(C @ w_rel)
+    w_rel = np.asarray(x[_W], float) - product(C.T, np.array([0.0, 0.0, nav.omega_e]))
+    F[PHI, PHI] += 0.5 * _skew(product(C, w_rel))
     B = np.zeros((n, DECODED_SIZE))
-    B[:N_NAV] = Tinv @ ju
+    B[:N_NAV] = product(Tinv, ju)
     F[:N_NAV, N_NAV:N] = B[:N_NAV]           # a constant bias enters like its noise
     if calibration:                          # δu = W f_O: B_nav (I ⊗ f_Oᵀ) vec(W)
-        F[:N_NAV, N:] = B[:N_NAV] @ calibration_input(u[_F])
+        F[:N_NAV, N:] = product(B[:N_NAV], calibration_input(u[_F]))
     return F, B
 
 
@@ -224,7 +224,7 @@ def reading_calibration(scale_factor, misalignment):
 
 def calibration_state(nav: Navigator, scale_factor, misalignment):
     """vec(W) (36,) = vec(D E) of an instrument's scale factors and misalignments."""
-    return (decoding_matrix(nav) @ reading_calibration(scale_factor, misalignment)).ravel()
+    return product(decoding_matrix(nav), reading_calibration(scale_factor, misalignment)).ravel()
 
 
 def calibration_covariance(nav: Navigator, sigma_k, sigma_m):
@@ -234,7 +234,7 @@ def calibration_covariance(nav: Navigator, sigma_k, sigma_m):
     var = np.diag(reading_calibration(np.full((6, 3), sigma_k**2),
                                       np.full((6, 3, 2), sigma_m**2)).ravel())
     K = np.kron(decoding_matrix(nav), np.eye(3))
-    return K @ var @ K.T
+    return product(K, var, K.T)
 
 
 def _skew(v):
@@ -252,27 +252,30 @@ def bias_to_readings(nav: Navigator):
     the decoded sample (D D⁺ = I), so a filter can take an estimated decoded-sample
     bias out of the readings before the navigator sees them."""
     D = decoding_matrix(nav)
-    return solve(D @ D.T, D).T          # Dᵀ (D Dᵀ)⁻¹, D Dᵀ symmetric (ggins.nav.linalg)
+    return solve(product(D, D.T), D).T  # Dᵀ (D Dᵀ)⁻¹, D Dᵀ symmetric (ggins.nav.linalg)
 
 
 def noise_intensity(nav: Navigator, psd):
     """Q_u (12, 12) of the decoded sample for white reading noise of root two-sided PSD
     ``psd`` [m/s²/√Hz] on each of the 18 channels."""
     D = decoding_matrix(nav)
-    return psd * psd * (D @ D.T)
+    return psd * psd * product(D, D.T)
 
 
 def expm(A):
-    """Matrix exponential by scaling and squaring of a Taylor series (small, dense A)."""
-    norm = np.abs(A).sum(axis=1).max()
-    s = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0.5 else 0
+    """Matrix exponential by scaling and squaring of a Taylor series (small, dense A):
+    s = ⌈log₂ ‖A‖∞⌉ + 1 halvings when ‖A‖∞ > ½ (the largest row sum of |A|), the
+    series to order 12, s squarings (every sum in ``ggins.nav.linalg``'s orders)."""
+    A = np.asarray(A, float)
+    size = row_sums(A).max() if len(A) else 0.0
+    s = max(0, ceil_log2(size) + 1) if size > 0.5 else 0
     A = A / 2.0**s
     term, out = np.eye(len(A)), np.eye(len(A))
     for k in range(1, 13):
-        term = term @ A / k
+        term = product(term, A) / k
         out = out + term
     for _ in range(s):
-        out = out @ out
+        out = product(out, out)
     return out
 
 
@@ -281,9 +284,10 @@ def discretise(F, B, Q_u, dt, constants=0):
     matrix and the covariance of the noise accumulated over the interval.
 
     ``constants``: the last states are random constants (their rows of F and B are zero,
-    as for CAL): Van Loan's method on the others, then their columns of Φ from
-    exp(F dt) = exp([[F₁₁, F₁₂], [0, 0]] dt), exact and half the size of the whole Van Loan matrix;
-    they gather no noise."""
+    as for the decoded-sample biases and CAL): Van Loan's method on the others, then
+    their columns of Φ from exp(F dt) = exp([[F₁₁, F₁₂], [0, 0]] dt), exact; they gather
+    no noise. For the aided filter's 27 states with the 12 biases constant that is a
+    30 × 30 Van Loan matrix and a 27 × 27 exponential instead of a 54 × 54 one."""
     if constants:
         m = len(F) - constants
         if np.any(F[m:]) or np.any(B[m:]):
@@ -294,8 +298,8 @@ def discretise(F, B, Q_u, dt, constants=0):
         return Phi, Qd
     n = len(F)
     M = np.zeros((2 * n, 2 * n))
-    M[:n, :n], M[:n, n:], M[n:, n:] = -F, B @ Q_u @ B.T, F.T
+    M[:n, :n], M[:n, n:], M[n:, n:] = -F, product(B, Q_u, B.T), F.T
     E = expm(M * dt)
     Phi = E[n:, n:].T
-    Qd = Phi @ E[:n, n:]
+    Qd = product(Phi, E[:n, n:])
     return Phi, 0.5 * (Qd + Qd.T)

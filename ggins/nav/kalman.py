@@ -22,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ggins.nav.linalg import solve
+from ggins.nav.linalg import product, solve
 
 #: Probability of the gate: an innovation is refused when its NIS exceeds the
 #: χ²(m) quantile of this probability. 1 − 1e-4 refuses one good measurement in
@@ -72,9 +72,9 @@ GATE_THRESHOLDS = {m: chi2_quantile(GATE_PROBABILITY, m) for m in range(1, 7)}
 
 
 def predict(x, P, Phi, Qd):
-    """(Φ x, Φ P Φᵀ + Q_d), symmetrised."""
-    P = Phi @ P @ Phi.T + Qd
-    return Phi @ x, 0.5 * (P + P.T)
+    """(Φ x, Φ P Φᵀ + Q_d), symmetrised (products: ``linalg.product``)."""
+    P = product(Phi, P, Phi.T) + Qd
+    return product(Phi, x), 0.5 * (P + P.T)
 
 
 class Update(NamedTuple):
@@ -91,16 +91,17 @@ def update(x, P, y, H, R, gate=None) -> Update:
     ``GATE_THRESHOLDS[m]``; math.inf: never refuse)."""
     y = np.asarray(y, float)
     H, R = np.atleast_2d(H), np.atleast_2d(R)
-    r = y - H @ x                                   # innovation against the estimate
-    S = H @ P @ H.T + R
-    nis = float(r @ solve(S, r))
+    r = y - product(H, x)                           # innovation against the estimate
+    HP = product(H, P)
+    S = product(HP, H.T) + R
+    nis = float(product(r, solve(S, r)))
     limit = GATE_THRESHOLDS[len(y)] if gate is None else gate
     if not nis <= limit:                            # NaN fails too
         return Update(x, P, nis, False)
-    K = solve(S, H @ P).T                           # P Hᵀ S⁻¹ (S and P symmetric)
-    x = x + K @ r
-    IKH = np.eye(len(x)) - K @ H
-    P = IKH @ P @ IKH.T + K @ R @ K.T               # Joseph form
+    K = solve(S, HP).T                              # P Hᵀ S⁻¹ (S and P symmetric)
+    x = x + product(K, r)
+    IKH = np.eye(len(x)) - product(K, H)
+    P = product(IKH, P, IKH.T) + product(K, R, K.T)   # Joseph form
     return Update(x, 0.5 * (P + P.T), nis, True)
 
 

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ggins.nav import error_model as em
+from ggins.nav.linalg import norm
 from ggins.physics.earth import C_en, ecef_to_geodetic_scalar
 from ggins.physics.gradient_map import COMPONENTS, radii, tensor
 from ggins.physics.gradient_map import components as ned_components
@@ -133,7 +134,7 @@ class StarTracker(Measurement):
 
     def residual(self, x, z):
         q = np.asarray(x[_Q], float)
-        d = quat_multiply(q / np.linalg.norm(q), np.asarray(z, float) * [1, -1, -1, -1])
+        d = quat_multiply(q / norm(q), np.asarray(z, float) * [1, -1, -1, -1])
         # 2·vec for a small rotation, the sign of q (q and −q are one attitude) fixed by d_w
         y = 2.0 * d[1:] * (1.0 if d[0] >= 0 else -1.0)
         H = self.layout.zeros(3)

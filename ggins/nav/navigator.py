@@ -42,6 +42,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ggins import INPUT_NAMES
+from ggins.nav.linalg import product
 from ggins.physics.earth import ecef_to_geodetic_scalar
 
 ORDER = 6  # Adams order: samples in the derivative history
@@ -210,7 +211,7 @@ class Navigator:
         if self._k < ORDER:
             raise ValueError(f"Navigator.correct: no correction before sample {ORDER} "
                              f"(t = {self.t!r} s): the start-up is not committed yet")
-        jdx = (self.jacobians(self._x, self._u)[0] @ np.array(dx)).tolist()
+        jdx = product(self.jacobians(self._x, self._u)[0], np.array(dx)).tolist()  # linalg's order
         h = self._h
         self._x = tuple(a + (d - h * j) for a, d, j in zip(self._x, dx, jdx))
         self._hist = tuple(tuple(a + j for a, j in zip(row, jdx)) for row in self._hist)
