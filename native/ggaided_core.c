@@ -137,7 +137,8 @@ static void propagate(gga_state *s, long long k, double h)
         memset(s->Phi, 0, sizeof s->Phi);
         memset(s->Qd, 0, sizeof s->Qd);
         gga_discretise((const double (*)[N])s->d.F, (const double (*)[NB])s->d.B,
-                       (const double (*)[NB])Qu, (double)n * h, &s->Phi[0][0], &s->Qd[0][0], NF);
+                       (const double (*)[NB])Qu, (double)n * h, &s->Phi[0][0], &s->Qd[0][0], NF,
+                       s->work);
         gga_gauss_markov(0.0, 0.0, (double)n * h, &a, &q);   /* the baro bias: a constant */
         s->Phi[BH][BH] = a;
         s->Qd[BH][BH] = q;
@@ -260,14 +261,13 @@ static int finite_outputs(const gga_state *s)
 int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample *z,
              gga_log log, void *context, char *err, size_t n)
 {
-    gga_dynamic kept;
     double a[NR], values[GGA_NMEAS][4], why_z[GGA_NMEAS][4];
     char why[MESSAGE / 2];
     int found[GGA_NMEAS], nfound = 0, due, i, m;
     long long k;
     if (err && n)
         err[0] = '\0';
-    memcpy(&kept, &s->d, sizeof kept);
+    memcpy(&s->kept, &s->d, sizeof s->kept);
     k = s->d.nav.k;
     if (s->d.every == 0) {
         const double every = nearbyint(s->set.interval / h);   /* round(): half to even */
@@ -316,7 +316,7 @@ int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample
     }
     return 0;
 fail:
-    memcpy(&s->d, &kept, sizeof kept);
+    memcpy(&s->d, &s->kept, sizeof s->kept);
     s->cache_n = 0;
     return 1;
 }

@@ -71,6 +71,10 @@ typedef struct {
     long long counts[GGA_NMEAS][2];  /* accepted, refused */
 } gga_dynamic;
 
+/* Doubles of gga_discretise's scratch: expm's four n x n buffers for Van Loan's
+ * 2 GGA_N_NAV (exp(F dt)'s 27 x 27 needs fewer). */
+#define GGA_DISCRETISE_WORK (4 * (2 * GGA_N_NAV) * (2 * GGA_N_NAV))
+
 typedef struct {               /* plain data: copying the struct copies the whole state */
     gga_settings set;
     int used[GGA_NMEAS];       /* the measurements the filter models */
@@ -83,6 +87,10 @@ typedef struct {               /* plain data: copying the struct copies the whol
      * recomputed after a restore, never part of a saved state. */
     long long cache_n;
     double Phi[GGA_NF][GGA_NF], Qd[GGA_NF][GGA_NF];
+    /* Scratch, meaningless between calls (here, not on the stack, so that a step needs
+     * well under 64 kB of stack): d before the step under way, and gga_discretise's. */
+    gga_dynamic kept;
+    double work[GGA_DISCRETISE_WORK];
 } gga_state;
 
 /* Called with the message of every refused measurement. */
@@ -149,9 +157,10 @@ int gga_bias_to_readings(const double D[GGA_NB][GGNAV_NREADINGS],
 void gga_expm(int n, const double *A, double *E, double *work);
 /* error_model.discretise(F, B, Q_u, dt, constants=GGA_NB): Phi, Qd (27 x 27, row
  * stride ld >= 27) over dt with F, B held, Q_u (12 x 12): Van Loan on the 15
- * navigation states, the biases' columns of Phi from exp(F dt). */
+ * navigation states, the biases' columns of Phi from exp(F dt); work: scratch. */
 void gga_discretise(const double F[GGA_N][GGA_N], const double B[GGA_N][GGA_NB],
-                    const double Qu[GGA_NB][GGA_NB], double dt, double *Phi, double *Qd, int ld);
+                    const double Qu[GGA_NB][GGA_NB], double dt, double *Phi, double *Qd, int ld,
+                    double work[GGA_DISCRETISE_WORK]);
 
 /* linalg.matmul: C (n x m) = A (n x k) B (k x m) row-major, each element summed over
  * l = 0, 1, ... from +0.0; transa/transb: use A^T (k x n stored) or B^T (m x k stored);

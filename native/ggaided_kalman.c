@@ -32,6 +32,19 @@ double gga_gate_threshold(int dof)
  * linalg.matmul's exactly (for finite operands), and the structural zeros of the
  * filter's matrices (a block-triangular Van Loan matrix, the zero rows of the biases)
  * cost nothing. Vectorising over j keeps every element's order. k <= GGA_KMAX. */
+/* c[j] <- c[j] + a b[j], j < len: one term of len sums (two at a time, so that -O2
+ * compilers vectorise it; each sum keeps its order). */
+static void axpy(int len, double a, const double *restrict b, double *restrict c)
+{
+    int j = 0;
+    for (; j + 2 <= len; j += 2) {
+        c[j] = c[j] + a * b[j];
+        c[j + 1] = c[j + 1] + a * b[j + 1];
+    }
+    for (; j < len; j++)
+        c[j] = c[j] + a * b[j];
+}
+
 void gga_product(int n, int k, int m, const double *A, int transa, const double *B, double *C)
 {
     int lo[GGA_KMAX], hi[GGA_KMAX], i, j, l;
@@ -48,34 +61,38 @@ void gga_product(int n, int k, int m, const double *A, int transa, const double 
             c[j] = 0.0;
         for (l = 0; l < k; l++) {
             const double a = transa ? A[(size_t)l * n + i] : A[(size_t)i * k + l];
-            const double *b = B + (size_t)l * m;
-            if (a == 0.0)
-                continue;
-            for (j = lo[l]; j < hi[l]; j++)
-                c[j] = c[j] + a * b[j];
+            if (a != 0.0)
+                axpy(hi[l] - lo[l], a, B + (size_t)l * m + lo[l], c + lo[l]);
         }
     }
 }
 
-/* gga_product with B^T too (transb: B stored m x k), for the filter's sizes: n, k, m
- * <= GGA_NF (larger sizes give NaN). */
+/* gga_product, with B^T too (transb: B stored m x k, read in place, in the same
+ * order), for the filter's sizes: n, k, m <= GGA_NF (larger sizes give NaN). */
 void gga_matmul(int n, int k, int m, const double *A, int transa, const double *B, int transb,
                 double *C)
 {
-    double Bt[GGA_NF * GGA_NF];
     int i, j, l;
     if (n > GGA_NF || k > GGA_NF || m > GGA_NF) {
         for (i = 0; i < n * m; i++)
             C[i] = NAN;
         return;
     }
-    if (transb) {
-        for (l = 0; l < k; l++)
-            for (j = 0; j < m; j++)
-                Bt[l * m + j] = B[j * k + l];
-        B = Bt;
+    if (!transb) {
+        gga_product(n, k, m, A, transa, B, C);
+        return;
     }
-    gga_product(n, k, m, A, transa, B, C);
+    for (i = 0; i < n; i++) {
+        double *c = C + (size_t)i * m;
+        for (j = 0; j < m; j++)
+            c[j] = 0.0;
+        for (l = 0; l < k; l++) {
+            const double a = transa ? A[(size_t)l * n + i] : A[(size_t)i * k + l];
+            if (a != 0.0)
+                for (j = 0; j < m; j++)
+                    c[j] = c[j] + a * B[(size_t)j * k + l];
+        }
+    }
 }
 
 /* ggins.nav.linalg.solve: Gaussian elimination with partial pivoting (the first row
@@ -136,11 +153,16 @@ static void symmetrise(int n, const double *P, double *out)
 void gga_predict(double x[NF], double P[NF][NF], const double Phi[NF][NF],
                  const double Qd[NF][NF])
 {
-    double PhiP[NF * NF], Q[NF * NF], xn[NF];
-    int i;
-    gga_matmul(NF, NF, NF, &Phi[0][0], 0, &P[0][0], 0, PhiP);
-    /* Phi P Phi^T as Phi (Phi P)^T (P is symmetric): Phi's sparse rows on the left */
-    gga_matmul(NF, NF, NF, &Phi[0][0], 0, PhiP, 1, Q);
+    double PhiP[NF * NF], PhiPt[NF * NF], Q[NF * NF], xn[NF];
+    int i, j;
+    gga_product(NF, NF, NF, &Phi[0][0], 0, &P[0][0], PhiP);
+    /* Phi P Phi^T as Phi (Phi P)^T, the transpose of the Python's (Phi P) Phi^T element
+     * for element (the same terms in the same order); symmetrised below, it is the
+     * same: Phi's sparse rows on the left */
+    for (i = 0; i < NF; i++)
+        for (j = 0; j < NF; j++)
+            PhiPt[j * NF + i] = PhiP[i * NF + j];
+    gga_product(NF, NF, NF, &Phi[0][0], 0, PhiPt, Q);
     for (i = 0; i < NF * NF; i++)
         Q[i] = Q[i] + (&Qd[0][0])[i];
     gga_matmul(NF, NF, 1, &Phi[0][0], 0, x, 0, xn);
@@ -153,7 +175,7 @@ int gga_update(int m, double x[NF], double P[NF][NF], const double *y, const dou
                const double *R, double *nis)
 {
     double Hx[6], r[6], HP[6 * NF], S[36], Sc[36], rc[6], w[6], K[NF * 6], Kt[6 * NF];
-    double IKH[NF * NF], A[NF * NF], Pn[NF * NF], KR[NF * 6], KRK[NF * NF], xn[NF];
+    double IKHt[NF * NF], A[NF * NF], Pn[NF * NF], KR[NF * 6], xn[NF];
     int i, j;
     gga_matmul(m, NF, 1, H, 0, x, 0, Hx);
     for (i = 0; i < m; i++)
@@ -178,16 +200,16 @@ int gga_update(int m, double x[NF], double P[NF][NF], const double *y, const dou
     gga_matmul(NF, m, 1, K, 0, r, 0, xn);
     for (i = 0; i < NF; i++)
         x[i] = x[i] + xn[i];
-    gga_matmul(NF, m, NF, K, 0, H, 0, IKH);
-    for (i = 0; i < NF; i++)
+    gga_matmul(NF, m, NF, K, 0, H, 0, Pn);    /* K H, in Pn's place */
+    for (i = 0; i < NF; i++)                  /* (I - K H)^T: both products read it unmoved */
         for (j = 0; j < NF; j++)
-            IKH[i * NF + j] = (i == j ? 1.0 : 0.0) - IKH[i * NF + j];
-    gga_matmul(NF, NF, NF, IKH, 0, &P[0][0], 0, A);
-    gga_matmul(NF, NF, NF, A, 0, IKH, 1, Pn);
+            IKHt[j * NF + i] = (i == j ? 1.0 : 0.0) - Pn[i * NF + j];
+    gga_product(NF, NF, NF, IKHt, 1, &P[0][0], A);
+    gga_product(NF, NF, NF, A, 0, IKHt, Pn);
     gga_matmul(NF, m, m, K, 0, R, 0, KR);
-    gga_matmul(NF, m, NF, KR, 0, K, 1, KRK);
+    gga_matmul(NF, m, NF, KR, 0, K, 1, A);     /* K R K^T, in (I - K H) P's place */
     for (i = 0; i < NF * NF; i++)
-        Pn[i] = Pn[i] + KRK[i];
+        Pn[i] = Pn[i] + A[i];
     symmetrise(NF, Pn, &P[0][0]);
     return 1;
 }

@@ -314,16 +314,15 @@ void gga_expm(int n, const double *A, double *E, double *work)
 }
 
 /* error_model.discretise without constants, on the first n states of F and B (n <=
- * GGA_N_NAV): Van Loan's method, Phi and Qd n x n (row stride ld). */
+ * GGA_N_NAV): Van Loan's method, Phi and Qd n x n (row stride ld); work: 4 (2n)^2. */
 static void van_loan(int n, const double F[N][N], const double B[N][NB], const double Qu[NB][NB],
-                     double dt, double *Phi, double *Qd, int ld)
+                     double dt, double *Phi, double *Qd, int ld, double *work)
 {
-    enum { M2 = 2 * NN };
     const int m2 = 2 * n;
-    double E[M2 * M2], work[3 * M2 * M2], BQ[NN * NB], G[NN * NN];
-    /* M in expm's third buffer (scaled there in place), E12 and Q in its first two once
-     * it is done */
-    double *M = work + 2 * m2 * m2, *E12 = work, *Q = work + n * n;
+    double BQ[NN * NB], G[NN * NN];
+    /* expm's buffers, then M in the third (scaled there in place) and E after them; E12
+     * and Q in the first two once expm is done */
+    double *M = work + 2 * m2 * m2, *E = work + 3 * m2 * m2, *E12 = work, *Q = work + n * n;
     int i, j;
     gga_matmul(n, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);       /* (B Q_u) B^T */
     gga_matmul(n, NB, n, BQ, 0, &B[0][0], 1, G);
@@ -340,7 +339,7 @@ static void van_loan(int n, const double F[N][N], const double B[N][NB], const d
             Phi[i * ld + j] = E[(n + j) * m2 + n + i];
             E12[i * n + j] = E[i * m2 + n + j];
         }
-    for (i = 0; i < n; i++)                   /* Phi (stride ld) into Q's place for the product */
+    for (i = 0; i < n; i++)                   /* Phi (stride ld) into G's place for the product */
         for (j = 0; j < n; j++)
             G[i * n + j] = Phi[i * ld + j];
     gga_matmul(n, n, n, G, 0, E12, 0, Q);
@@ -353,16 +352,17 @@ static void van_loan(int n, const double F[N][N], const double B[N][NB], const d
  * random constants (zero rows of F and B): Van Loan on the 15 navigation states, and
  * their columns of Phi from exp(F dt); they gather no noise. */
 void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
-                    double *Phi, double *Qd, int ld)
+                    double *Phi, double *Qd, int ld, double work[GGA_DISCRETISE_WORK])
 {
-    double Fdt[N * N], E[N * N], work[3 * N * N];
+    /* exp(F dt): F dt in expm's third buffer, E after it */
+    double *Fdt = work + 2 * N * N, *E = work + 3 * N * N;
     int i, j;
     for (i = 0; i < N; i++)
         for (j = 0; j < N; j++) {
             Phi[i * ld + j] = i == j ? 1.0 : 0.0;
             Qd[i * ld + j] = 0.0;
         }
-    van_loan(NN, F, B, Qu, dt, Phi, Qd, ld);
+    van_loan(NN, F, B, Qu, dt, Phi, Qd, ld, work);
     for (i = 0; i < N; i++)
         for (j = 0; j < N; j++)
             Fdt[i * N + j] = F[i][j] * dt;
