@@ -7,6 +7,10 @@ Measures, on this machine, in one run:
 * the native navigator's cost per step in the bare C host (tests/bare_host.c, no
   Python in its process) and through fmpy, against the Python navigator in-process
   and the Python FMU through fmpy, in CPU time, with the ratios (benchmarks.native);
+* the native aided navigator's cost per step in the bare C host against the Python
+  aided navigator in-process, with numpy's products and in the fixed order the C
+  repeats (benchmarks.native_aided, its part 1), and the native GGSensor's per sample
+  through fmpy against the Python sensor (benchmarks.native_sensor);
 * the whole system through the FMUs with the project master (recording
   included) [steps/s], with the native navigator when built and with the Python
   one, and side by side the FMI floor: two trivial pythonfmu
@@ -43,9 +47,10 @@ REPO = Path(__file__).resolve().parent.parent
 def _sizes(quick: bool) -> dict:
     if quick:
         return dict(base=2.0, durations=[1.0, 2.0], rates=[50.0, 100.0], rate_duration=1.0,
-                    repeat=1, memory=[2.0, 5.0], ggins_run=2.0)
+                    repeat=1, memory=[2.0, 5.0], ggins_run=2.0, sensor_samples=200)
     return dict(base=60.0, durations=[10.0, 60.0, 600.0], rates=[50.0, 100.0, 200.0],
-                rate_duration=60.0, repeat=3, memory=[600.0, 3600.0], ggins_run=3600.0)
+                rate_duration=60.0, repeat=3, memory=[600.0, 3600.0], ggins_run=3600.0,
+                sensor_samples=2000)
 
 
 def machine() -> dict:
@@ -125,7 +130,7 @@ def ggins_run(duration: float, out_root) -> dict:
 def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None) -> dict:
     from ggins.master import scenario
 
-    from benchmarks import inprocess, native, system
+    from benchmarks import inprocess, native, native_aided, native_sensor, system
     from benchmarks.floor import build_floor_fmus
 
     sz = _sizes(quick)
@@ -162,6 +167,13 @@ def run(quick: bool, with_ggins_run: bool, with_memory: bool, repeat: int | None
             doc["native"] = {"skipped": "the native navigator is not built (no C compiler)"}
         else:
             doc["native"] = native.compare(fmu_dir, base, rep)
+        from ggins.fmi.artifacts import native_fmu
+        if not (fmu_dir / native_fmu(native_aided.MODEL, 2)).is_file():
+            doc["native_aided"] = doc["native_sensor"] = {
+                "skipped": "the native FMUs are not built (no C compiler)"}
+        else:
+            doc["native_aided"] = native_aided.per_step(fmu_dir, base, rep)
+            doc["native_sensor"] = native_sensor.compare(sz["sensor_samples"], rep)
 
         if with_memory:
             doc["memory"] = memory(fmu_dir, sz["memory"], tmp)
@@ -225,6 +237,18 @@ def table(doc: dict) -> str:
               f"{nat['ratio_python_over_native_bare_host']:>14.1f}",
               f"{'ratio Python FMU / native FMU, both through fmpy':<52}"
               f"{nat['ratio_python_fmu_over_native_fmu_through_fmpy']:>14.1f}"]
+    for name in ("native_aided", "native_sensor"):
+        if "skipped" in doc.get(name, {}):
+            L += ["", f"{name}: {doc[name]['skipped']}"]
+    if "python_in_process" in doc.get("native_aided", {}):
+        from benchmarks import native_aided
+        L += ["", native_aided.summary(doc["native_aided"])]
+    sen = doc.get("native_sensor", {})
+    if "ratio_python_over_native" in sen:
+        L += [f"sensor, {sen['samples']} samples: Python in process "
+              f"{sen['python_in_process']['us_cpu_per_sample']:.1f} us CPU/sample, native FMU "
+              f"through fmpy {sen['native_through_fmpy']['us_cpu_per_sample']:.1f}: ratio "
+              f"{sen['ratio_python_over_native']:.1f}"]
     for title, first, key, value in (
             ("growth with duration at 100 Hz [us per step]", "duration [s]", "by_duration",
              lambda a: a["duration_s"]),

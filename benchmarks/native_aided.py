@@ -8,7 +8,9 @@
    star tracker (ggins.build.aided_reference: the FMU's own reference inputs, longer),
    from GGAidedNavigator's default parameters, so both compute the same numbers:
    - ``python_in_process``: ggins.nav.aided.AidedNavigator, step and the outputs the FMU
-     publishes (outputs, sigma, instrument_errors);
+     publishes (outputs, sigma, instrument_errors), numpy's products (the default);
+   - ``python_fixed_order``: the same inside ``ggins.nav.linalg.fixed_order()``, the
+     order the C repeats bit for bit (what that order costs the Python);
    - ``native_bare_host``: the native FMI 2.0 FMU in the bare C host (tests/bare_host.c,
      mode run: setReal of the 29 inputs, setBoolean of the 3 flags, doStep, getReal of
      every output, the covariance included), CPU time per step per instance.
@@ -53,25 +55,30 @@ def _inputs(duration: float):
     return d, run, reals, flags
 
 
-def python_in_process(duration: float, repeat: int = 3) -> dict:
-    """ggins.nav.aided in process: step and the published outputs per sample."""
+def python_in_process(duration: float, repeat: int = 3, fixed: bool = False) -> dict:
+    """ggins.nav.aided in process: step and the published outputs per sample; its
+    products numpy's (the default) or, with ``fixed``, ggins.nav.linalg's fixed order
+    (the C's)."""
     from ggins.build import aided_reference
     from ggins.fmi.aidingslave import aided_navigator
+    from ggins.nav import linalg
     from ggins.nav.aiding import AidingSample
     d, run, reals, flags = _inputs(duration)
     rows = run.readings[:-1].tolist()
     samples = [AidingSample.from_values(r, f) for r, f in zip(reals, flags)]
     best = float("inf")
-    for _ in range(repeat):
-        a = aided_navigator(aided_reference._defaults(d), log=lambda m: None)
-        c0 = time.process_time()
-        for row, s in zip(rows, samples):
-            a.step(row, run.step, s)
-            y = a.outputs()
-            a.sigma(y[16], y[17])
-            a.instrument_errors()
-        best = min(best, time.process_time() - c0)
-    return {"steps": len(rows), "us_cpu_per_step": 1e6 * best / len(rows)}
+    with linalg.fixed_order(fixed):
+        for _ in range(repeat):
+            a = aided_navigator(aided_reference._defaults(d), log=lambda m: None)
+            c0 = time.process_time()
+            for row, s in zip(rows, samples):
+                a.step(row, run.step, s)
+                y = a.outputs()
+                a.sigma(y[16], y[17])
+                a.instrument_errors()
+            best = min(best, time.process_time() - c0)
+    return {"steps": len(rows), "us_cpu_per_step": 1e6 * best / len(rows),
+            "products": "fixed order" if fixed else "numpy"}
 
 
 def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
@@ -107,6 +114,28 @@ def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
         shutil.rmtree(work, ignore_errors=True)
     return {"steps": len(run.t) - 1, "instances": 2, "us_cpu_per_step": best,
             "host": "tests/bare_host.c, mode run"}
+
+
+def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
+    """Part 1: the Python (numpy's products, then the fixed order) and the native FMU
+    in the bare C host, per step, measured in this run, and their ratios."""
+    py = python_in_process(duration, repeat)
+    fixed = python_in_process(duration, repeat, fixed=True)
+    host = native_bare_host(fmu_dir, duration, repeat)
+    return {"duration_s": duration, "python_in_process": py, "python_fixed_order": fixed,
+            "native_bare_host": host,
+            "ratio_python_over_native_bare_host": py["us_cpu_per_step"] / host["us_cpu_per_step"],
+            "ratio_fixed_order_over_numpy": fixed["us_cpu_per_step"] / py["us_cpu_per_step"]}
+
+
+def summary(doc: dict) -> str:
+    """The per-step line of the table."""
+    return (f"aided navigator, {doc['duration_s']:g} s at 100 Hz: Python in process "
+            f"{doc['python_in_process']['us_cpu_per_step']:.1f} us CPU/step (in the fixed "
+            f"order {doc['python_fixed_order']['us_cpu_per_step']:.1f}: "
+            f"{doc['ratio_fixed_order_over_numpy']:.2f}x), native in the bare C host "
+            f"{doc['native_bare_host']['us_cpu_per_step']:.2f} us CPU/step: ratio "
+            f"{doc['ratio_python_over_native_bare_host']:.1f}")
 
 
 def consistency(fmu_dir, runs: int, duration: float) -> dict:
@@ -152,15 +181,8 @@ def main(argv=None) -> int:
     try:
         from ggins.build import fmus as fmubuild
         fmubuild.ensure_fmus(fmu_dir)
-        py = python_in_process(args.duration, args.repeat)
-        host = native_bare_host(fmu_dir, args.duration, args.repeat)
-        doc = {"duration_s": args.duration, "python_in_process": py, "native_bare_host": host,
-               "ratio_python_over_native_bare_host":
-                   py["us_cpu_per_step"] / host["us_cpu_per_step"]}
-        print(f"aided navigator, {args.duration:g} s at 100 Hz: Python in process "
-              f"{py['us_cpu_per_step']:.1f} us CPU/step, native in the bare C host "
-              f"{host['us_cpu_per_step']:.2f} us CPU/step: ratio "
-              f"{doc['ratio_python_over_native_bare_host']:.1f}", file=sys.stderr)
+        doc = per_step(fmu_dir, args.duration, args.repeat)
+        print(summary(doc), file=sys.stderr)
         if not args.no_consistency:
             c = consistency(fmu_dir, args.consistency_runs, args.consistency_duration)
             doc["consistency"] = c

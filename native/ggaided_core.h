@@ -71,9 +71,8 @@ typedef struct {
     long long counts[GGA_NMEAS][2];  /* accepted, refused */
 } gga_dynamic;
 
-/* Doubles of gga_discretise's scratch: expm's four n x n buffers for Van Loan's
- * 2 GGA_N_NAV (exp(F dt)'s 27 x 27 needs fewer). */
-#define GGA_DISCRETISE_WORK (4 * (2 * GGA_N_NAV) * (2 * GGA_N_NAV))
+/* Doubles of gga_discretise's scratch: four 15 x 27 and six 15 x 15 matrices. */
+#define GGA_DISCRETISE_WORK (4 * GGA_N_NAV * GGA_N + 6 * GGA_N_NAV * GGA_N_NAV)
 
 typedef struct {               /* plain data: copying the struct copies the whole state */
     gga_settings set;
@@ -155,9 +154,9 @@ int gga_bias_to_readings(const double D[GGA_NB][GGNAV_NREADINGS],
 /* error_model.expm of an n x n row-major A into E (n <= GGA_KMAX); work: 3 n^2
  * doubles (A may be its last n^2, scaled there in place). */
 void gga_expm(int n, const double *A, double *E, double *work);
-/* error_model.discretise(F, B, Q_u, dt, constants=GGA_NB): Phi, Qd (27 x 27, row
- * stride ld >= 27) over dt with F, B held, Q_u (12 x 12): Van Loan on the 15
- * navigation states, the biases' columns of Phi from exp(F dt); work: scratch. */
+/* error_model.discretise(F, B, Q_u, dt, constants=GGA_NB), i.e. hold_constants:
+ * Phi, Qd (27 x 27, row stride ld >= 27) over dt with F, B held, Q_u (12 x 12), the
+ * 12 biases random constants; work: scratch. */
 void gga_discretise(const double F[GGA_N][GGA_N], const double B[GGA_N][GGA_NB],
                     const double Qu[GGA_NB][GGA_NB], double dt, double *Phi, double *Qd, int ld,
                     double work[GGA_DISCRETISE_WORK]);

@@ -30,7 +30,7 @@ double gga_gate_threshold(int dof)
  * term with a_il = 0 is skipped and row l of B is read over its nonzero span only:
  * adding +-0 to a sum started at +0.0 (never -0.0) changes nothing, so the sums are
  * linalg.matmul's exactly (for finite operands), and the structural zeros of the
- * filter's matrices (a block-triangular Van Loan matrix, the zero rows of the biases)
+ * filter's matrices (the sparse rows of F, the zero rows of the biases, I - K H)
  * cost nothing. Vectorising over j keeps every element's order. k <= GGA_KMAX. */
 /* c[j] <- c[j] + a b[j], j < len: one term of len sums (two at a time, so that -O2
  * compilers vectorise it; each sum keeps its order). */

@@ -313,61 +313,82 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
 }
 
-/* error_model.discretise without constants, on the first n states of F and B (n <=
- * GGA_N_NAV): Van Loan's method, Phi and Qd n x n (row stride ld); work: 4 (2n)^2. */
-static void van_loan(int n, const double F[N][N], const double B[N][NB], const double Qu[NB][NB],
-                     double dt, double *Phi, double *Qd, int ld, double *work)
-{
-    const int m2 = 2 * n;
-    double BQ[NN * NB], G[NN * NN];
-    /* expm's buffers, then M in the third (scaled there in place) and E after them; E12
-     * and Q in the first two once expm is done */
-    double *M = work + 2 * m2 * m2, *E = work + 3 * m2 * m2, *E12 = work, *Q = work + n * n;
-    int i, j;
-    gga_matmul(n, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);       /* (B Q_u) B^T */
-    gga_matmul(n, NB, n, BQ, 0, &B[0][0], 1, G);
-    memset(M, 0, sizeof(double) * (size_t)m2 * (size_t)m2);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            M[i * m2 + j] = -F[i][j] * dt;
-            M[i * m2 + n + j] = G[i * n + j] * dt;
-            M[(n + i) * m2 + n + j] = F[j][i] * dt;
-        }
-    gga_expm(m2, M, E, work);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            Phi[i * ld + j] = E[(n + j) * m2 + n + i];
-            E12[i * n + j] = E[i * m2 + n + j];
-        }
-    for (i = 0; i < n; i++)                   /* Phi (stride ld) into G's place for the product */
-        for (j = 0; j < n; j++)
-            G[i * n + j] = Phi[i * ld + j];
-    gga_matmul(n, n, n, G, 0, E12, 0, Q);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++)
-            Qd[i * ld + j] = 0.5 * (Q[i * n + j] + Q[j * n + i]);
-}
-
-/* error_model.discretise(F, B, Q_u, dt, constants=12): the decoded-sample biases are
- * random constants (zero rows of F and B): Van Loan on the 15 navigation states, and
- * their columns of Phi from exp(F dt); they gather no noise. */
+/* error_model.hold_constants(F, B, Q_u, dt, 15), i.e. discretise(F, B, Q_u, dt,
+ * constants=12): the decoded-sample biases are random constants (zero rows of F and B).
+ * Phi = exp(F dt) = [[Phi11, Phi12], [0, I]], Qd = [[Q, 0], [0, 0]] by scaling, the
+ * series over h = dt / 2^s and s doublings, in the Python's order (its docstring). */
 void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
                     double *Phi, double *Qd, int ld, double work[GGA_DISCRETISE_WORK])
 {
-    /* exp(F dt): F dt in expm's third buffer, E after it */
-    double *Fdt = work + 2 * N * N, *E = work + 3 * N * N;
-    int i, j;
+    enum { W = NN * N, S2 = NN * NN };
+    double *X = work, *term = X + W, *top = term + W, *next = top + W;   /* NN x N */
+    double *X11 = next + W, *T1 = X11 + S2, *D = T1 + S2, *Y = D + S2, *Q = Y + S2,
+           *T2 = Q + S2;                                                   /* NN x NN */
+    double BQ[NN * NB], G[NN * NN], size = 0.0, h;
+    int s = 0, i, j, k;
+    for (i = 0; i < NN; i++) {                /* the largest row and column sums of |F11 dt| */
+        double r = 0.0, c = 0.0;
+        for (j = 0; j < NN; j++) {
+            r = r + fabs(F[i][j] * dt);
+            c = c + fabs(F[j][i] * dt);
+        }
+        size = r > size ? r : size;
+        size = c > size ? c : size;
+    }
+    if (size > 0.5) {                         /* linalg.ceil_log2: exact */
+        int e;
+        const double f = frexp(size, &e);
+        s = (f == 0.5 ? e - 1 : e) + 1;
+        if (s < 0)
+            s = 0;
+    }
+    h = dt / pow(2.0, s);
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < N; j++) {
+            X[i * N + j] = F[i][j] * h;
+            term[i * N + j] = top[i * N + j] = i == j ? 1.0 : 0.0;
+        }
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < NN; j++)
+            X11[i * NN + j] = X[i * N + j];
+    gga_matmul(NN, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);     /* G = (B1 Q_u) B1^T */
+    gga_matmul(NN, NB, NN, BQ, 0, &B[0][0], 1, G);
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < NN; j++)
+            Q[i * NN + j] = D[i * NN + j] = 0.5 * (G[i * NN + j] + G[j * NN + i]) * h;
+    for (k = 1; k <= 12; k++) {
+        for (i = 0; i < NN; i++)              /* term[:, :m], contiguous */
+            for (j = 0; j < NN; j++)
+                T1[i * NN + j] = term[i * N + j];
+        gga_product(NN, NN, N, T1, 0, X, next);
+        for (i = 0; i < W; i++) {
+            term[i] = next[i] / k;
+            top[i] = top[i] + term[i];
+        }
+        gga_product(NN, NN, NN, X11, 0, D, Y);
+        for (i = 0; i < NN; i++)
+            for (j = 0; j < NN; j++)
+                D[i * NN + j] = (Y[i * NN + j] + Y[j * NN + i]) / (k + 1);
+        for (i = 0; i < S2; i++)
+            Q[i] = Q[i] + D[i];
+    }
+    for (k = 0; k < s; k++) {                 /* doubling: Q first, with the old Phi11 */
+        for (i = 0; i < NN; i++)
+            for (j = 0; j < NN; j++)
+                T1[i * NN + j] = top[i * N + j];
+        gga_product(NN, NN, NN, T1, 0, Q, Y);
+        gga_matmul(NN, NN, NN, Y, 0, T1, 1, T2);
+        for (i = 0; i < S2; i++)
+            Q[i] = T2[i] + Q[i];
+        gga_product(NN, NN, N, T1, 0, top, next);
+        for (i = 0; i < NN; i++)
+            for (j = NN; j < N; j++)
+                next[i * N + j] = next[i * N + j] + top[i * N + j];
+        memcpy(top, next, sizeof(double) * W);
+    }
     for (i = 0; i < N; i++)
         for (j = 0; j < N; j++) {
-            Phi[i * ld + j] = i == j ? 1.0 : 0.0;
-            Qd[i * ld + j] = 0.0;
+            Phi[i * ld + j] = i < NN ? top[i * N + j] : i == j ? 1.0 : 0.0;
+            Qd[i * ld + j] = i < NN && j < NN ? 0.5 * (Q[i * NN + j] + Q[j * NN + i]) : 0.0;
         }
-    van_loan(NN, F, B, Qu, dt, Phi, Qd, ld, work);
-    for (i = 0; i < N; i++)
-        for (j = 0; j < N; j++)
-            Fdt[i * N + j] = F[i][j] * dt;
-    gga_expm(N, Fdt, E, work);
-    for (i = 0; i < NN; i++)
-        for (j = NN; j < N; j++)
-            Phi[i * ld + j] = E[i * N + j];
 }

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from ggins.nav import error_model as em
+from ggins.nav import linalg
 from ggins.nav.navigator import Navigator
 from ggins.physics.rotation import quat_multiply, skew
 from ggins.master.scenario import load
@@ -96,6 +97,30 @@ def test_discretisation_matches_the_exponential_and_the_noise_integral():
     g = np.stack([np.sin(w * t) / w, np.cos(w * t)])            # Φ(s) B
     integrand = 3.0 * np.einsum("it,jt->ijt", g, g)
     np.testing.assert_allclose(Qd, np.trapezoid(integrand, t, axis=-1), rtol=1e-7)
+
+
+def test_constant_states_give_van_loan_s_phi_and_noise(flight):
+    """hold_constants (the biases random constants: the aided filter's discretisation)
+    against Van Loan's whole matrix, and Φ against scipy's expm, at points of the flight;
+    in numpy's products and in the fixed order alike."""
+    scipy = pytest.importorskip("scipy.linalg")
+    truth, readings, states = flight
+    nav = _navigator(truth, states[0])
+    Qu = em.noise_intensity(nav, 1e-12)
+    for k in range(0, 3000, 1000):
+        nav.step(readings[k].tolist(), H)
+        F, B = em.system(nav, nav.get_state().report, nav._decode(readings[k].tolist()))
+        Phi_vl, Qd_vl = em.discretise(F, B, Qu, 0.1)
+        for fixed in (False, True):
+            with linalg.fixed_order(fixed):
+                Phi, Qd = em.discretise(F, B, Qu, 0.1, em.N - em.N_NAV)
+            np.testing.assert_allclose(Phi, Phi_vl, rtol=0, atol=1e-13 * abs(Phi_vl).max())
+            np.testing.assert_allclose(Qd, Qd_vl, rtol=0, atol=1e-12 * abs(Qd_vl).max())
+            np.testing.assert_allclose(Phi, scipy.expm(F * 0.1), rtol=0, atol=1e-14 * abs(Phi).max())
+            assert np.all(Phi[em.N_NAV:] == np.eye(em.N)[em.N_NAV:]) and not Qd[em.N_NAV:].any()
+            assert np.all(Qd == Qd.T)
+    with pytest.raises(ValueError, match="zero rows"):
+        em.discretise(np.ones((4, 4)), np.ones((4, 1)), np.eye(1), 0.1, 2)
 
 
 # ------------------------------------------------- closed-loop corrections of the navigator

@@ -278,9 +278,9 @@ BIASES = em.N - em.N_NAV
 
 
 def test_expm_and_van_loan_are_the_pythons_fixed_order_bit_for_bit(core):
-    """In linalg's fixed order, F, B, expm and Φ, Q_d (Van Loan on the navigation
-    states, the biases as constants) are the C's bit for bit; with numpy's products and
-    the whole Van Loan matrix they agree to rounding, and expm with scipy's."""
+    """In linalg's fixed order, F, B, expm and Φ, Q_d (the biases held as constants,
+    error_model.hold_constants) are the C's bit for bit; with numpy's products and
+    Van Loan's whole 54 × 54 matrix they agree to rounding, and expm with scipy's."""
     nav = Navigator(0.1, 7.292115e-5, [6.4e6, 0, 0], [0, 0, 0], [-9.8, 0, 0], [0, 0, 7e-5],
                     [1, 0, 0, 0])
     x, u = _point(3)
@@ -289,7 +289,7 @@ def test_expm_and_van_loan_are_the_pythons_fixed_order_bit_for_bit(core):
     Fc_, Bc_ = np.array(Fc).reshape(27, 27), np.array(Bc).reshape(27, 12)
     Qu = em.noise_intensity(nav, 1e-12)
     Pc, Qc = (_D * 729)(), (_D * 729)()
-    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc, 27, (_D * 3600)())
+    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc, 27, (_D * 2970)())
     Pc_, Qc_ = np.array(Pc).reshape(27, 27), np.array(Qc).reshape(27, 27)
     rng = np.random.default_rng(5)
     Ms = [rng.normal(size=(n, n)) * scale for n, scale in ((20, 0.7), (54, 0.05), (3, 4.0))]

@@ -280,22 +280,19 @@ def expm(A):
 
 
 def discretise(F, B, Q_u, dt, constants=0):
-    """(Φ, Q_d) over dt [s] with F, B held constant (Van Loan's method): the transition
-    matrix and the covariance of the noise accumulated over the interval.
+    """(Φ, Q_d) over dt [s] with F, B held constant: the transition matrix and the
+    covariance of the noise accumulated over the interval.
 
+    Without ``constants``: Van Loan's method, expm of [[−F, B Q_u Bᵀ], [0, Fᵀ]] dt.
     ``constants``: the last states are random constants (their rows of F and B are zero,
-    as for the decoded-sample biases and CAL): Van Loan's method on the others, then
-    their columns of Φ from exp(F dt) = exp([[F₁₁, F₁₂], [0, 0]] dt), exact; they gather
-    no noise. For the aided filter's 27 states with the 12 biases constant that is a
-    30 × 30 Van Loan matrix and a 27 × 27 exponential instead of a 54 × 54 one."""
+    as for the decoded-sample biases and CAL), ``hold_constants``: the same Φ and Q_d
+    from the m others alone, for the aided filter's 27 states with the 12 biases constant
+    15 × 27 and 15 × 15 products instead of Van Loan's 54 × 54."""
     if constants:
         m = len(F) - constants
         if np.any(F[m:]) or np.any(B[m:]):
             raise ValueError("discretise: the constant states must have zero rows of F and B")
-        Phi1, Q1 = discretise(F[:m, :m], B[:m], Q_u, dt)
-        Phi, Qd = np.eye(len(F)), np.zeros_like(F)
-        Phi[:m, :m], Phi[:m, m:], Qd[:m, :m] = Phi1, expm(F * dt)[:m, m:], Q1
-        return Phi, Qd
+        return hold_constants(F, B, Q_u, dt, m)
     n = len(F)
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n], M[:n, n:], M[n:, n:] = -F, product(B, Q_u, B.T), F.T
@@ -303,3 +300,43 @@ def discretise(F, B, Q_u, dt, constants=0):
     Phi = E[n:, n:].T
     Qd = product(Phi, E[:n, n:])
     return Phi, 0.5 * (Qd + Qd.T)
+
+
+def hold_constants(F, B, Q_u, dt, m):
+    """(Φ, Q_d) over dt of F = [[F₁₁, F₁₂], [0, 0]], B = [[B₁], [0]] (the states from m
+    on random constants): Φ = exp(F dt) = [[Φ₁₁, Φ₁₂], [0, I]] and Q_d = [[Q, 0], [0, 0]],
+    Q = ∫₀^dt Φ₁₁(t) G Φ₁₁(t)ᵀ dt, G = B₁ Q_u B₁ᵀ, by scaling and doubling:
+
+    - h = dt / 2^s, s = ⌈log₂ ν⌉ + 1 halvings when ν > ½, ν the larger of the largest row
+      and column sums of |F₁₁ dt| (expm's rule for the Van Loan matrix of F₁₁);
+    - over h, the series to order 12, X = [F₁₁, F₁₂] h: the top rows of exp(F h),
+      T₀ = [I, 0], T_k = T_{k−1}[:, :m] X / k, [Φ₁₁, Φ₁₂] = Σ T_k; and Q = Σ D_k with
+      D₀ = G h, D_k = (Y + Yᵀ)/(k + 1), Y = X₁₁ D_{k−1} (D_k = h^{k+1} L^k(G)/(k+1)!,
+      L(C) = F₁₁ C + C F₁₁ᵀ; D symmetric, so Yᵀ is D X₁₁ᵀ to the bit);
+    - s doublings: Q ← Φ₁₁ Q Φ₁₁ᵀ + Q, then [Φ₁₁, Φ₁₂] ← [Φ₁₁ Φ₁₁, Φ₁₁ Φ₁₂ + Φ₁₂].
+
+    Mathematically Van Loan's Φ and Q_d; every sum in ``ggins.nav.linalg``'s orders."""
+    n = len(F)
+    A = F[:m, :m] * dt
+    size = max(row_sums(A).max(), row_sums(A.T).max()) if m else 0.0
+    s = max(0, ceil_log2(size) + 1) if size > 0.5 else 0
+    h = dt / 2.0**s
+    X = F[:m] * h
+    G = product(B[:m], Q_u, B[:m].T)
+    D = 0.5 * (G + G.T) * h
+    term, top, Q = np.eye(m, n), np.eye(m, n), D
+    for k in range(1, 13):
+        term = product(term[:, :m], X) / k
+        top = top + term
+        Y = product(X[:, :m], D)
+        D = (Y + Y.T) / (k + 1)
+        Q = Q + D
+    for _ in range(s):
+        P1 = top[:, :m]
+        Q = product(P1, Q, P1.T) + Q
+        doubled = product(P1, top)
+        doubled[:, m:] = doubled[:, m:] + top[:, m:]
+        top = doubled
+    Phi, Qd = np.eye(n), np.zeros((n, n))
+    Phi[:m], Qd[:m, :m] = top, 0.5 * (Q + Q.T)
+    return Phi, Qd
