@@ -6,8 +6,9 @@ tracker of ggins.nav.aiding's default sensors on its true state, and their flags
 ``GGAidedNavigator_ref.csv`` (the Python aided navigator's navigation outputs and
 1-σ on those inputs, from the FMU's default parameters) and ``GGAidedNavigator_ref.opt``,
 for the reference run of ggins.build.docs (10 s at 100 Hz). The reference is
-ggins.nav.aided itself, so a plain ``fmpy simulate`` of the FMU on the inputs reproduces
-it to REFERENCE_RELTOL (the C agrees with the Python to rounding: tests/test_native_aided.py).
+ggins.nav.aided itself, in ggins.nav.linalg's fixed order of products (the C's, which
+it repeats bit for bit: tests/test_native_aided.py), so a plain ``fmpy simulate`` of the
+FMU on the inputs reproduces it to REFERENCE_RELTOL and more.
 """
 from __future__ import annotations
 
@@ -35,30 +36,32 @@ def _defaults(defaults: dict[str, float]) -> dict[str, float]:
 
 def reference_outputs(defaults: dict[str, float], run: ReferenceRun):
     """(aiding reals (n, 11), flags (n, 3), outputs (n, 28)): the aiding of the reference
-    run and the Python aided navigator's outputs (OUTPUT_NAMES, then SIGMA_NAMES) on it."""
+    run and the Python aided navigator's outputs (OUTPUT_NAMES, then SIGMA_NAMES) on it,
+    its products in the fixed order (the C's)."""
     from ggins.fmi.aidingslave import aided_navigator
-    from ggins.nav import aiding
+    from ggins.nav import aiding, linalg
 
     sensors = aiding.AidingSensors(aiding.Aiding(baro=aiding.Baro(), gnss=aiding.Gnss(),
                                                  star_tracker=aiding.StarTracker(),
                                                  seed=AIDING_SEED), run.step)
-    nav = aided_navigator(_defaults(defaults), log=lambda msg: None)
     n = len(run.t)
     reals, flags, out = np.zeros((n, 11)), np.zeros((n, 3)), np.zeros((n, 28))
+    with linalg.fixed_order():
+        nav = aided_navigator(_defaults(defaults), log=lambda msg: None)
 
-    def publish(k):
-        y = nav.outputs()
-        s = nav.sigma(y[16], y[17])
-        out[k] = [*y, *s["r_ned"], *s["v_ned"], *s["att_ned"]]
+        def publish(k):
+            y = nav.outputs()
+            s = nav.sigma(y[16], y[17])
+            out[k] = [*y, *s["r_ned"], *s["v_ned"], *s["att_ned"]]
 
-    publish(0)
-    rows = run.readings.tolist()
-    for k in range(n):
-        sample = sensors.at(k, run.truth[k])
-        reals[k], flags[k] = sample.reals(), sample.flags()
-        if k + 1 < n:
-            nav.step(rows[k], run.step, sample)
-            publish(k + 1)
+        publish(0)
+        rows = run.readings.tolist()
+        for k in range(n):
+            sample = sensors.at(k, run.truth[k])
+            reals[k], flags[k] = sample.reals(), sample.flags()
+            if k + 1 < n:
+                nav.step(rows[k], run.step, sample)
+                publish(k + 1)
     return reals, flags, out
 
 
