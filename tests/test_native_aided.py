@@ -334,7 +334,8 @@ def test_30_s_of_aided_flight_are_the_pythons_fixed_order_bit_for_bit(core):
 @pytest.mark.slow
 def test_2_h_of_aided_flight_are_the_pythons_fixed_order_bit_for_bit(core):
     """Every output and P bit for bit after each of the 720,000 steps, every measurement
-    decided alike (tools/aided_agreement.py 7200 prints the same run's figures)."""
+    decided alike (tools/aided_agreement.py 7200 prints the same run's figures; measured:
+    bit for bit, counts [71987, 12, 6298, 1, 6299, 0, 7197, 2], 28 min at a load of 14)."""
     rel, counts_ = compare_run((Python, lambda p: Core(core, p)), 720_000, exact=True)
     assert rel.max() == 0.0
 
