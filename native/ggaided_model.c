@@ -274,6 +274,19 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
+/* error_model._halvings: s with size / 2^s <= 1/2, ceil(log2 size) + 1 when size >
+ * 1/2 (linalg.ceil_log2: exact, from frexp, no libm log2), else 0. */
+static int halvings(double size)
+{
+    int e, s;
+    double f;
+    if (!(size > 0.5))
+        return 0;
+    f = frexp(size, &e);
+    s = (f == 0.5 ? e - 1 : e) + 1;
+    return s < 0 ? 0 : s;
+}
+
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
@@ -286,13 +299,7 @@ void gga_expm(int n, const double *A, double *E, double *work)
         if (r > norm)
             norm = r;
     }
-    if (norm > 0.5) {                         /* linalg.ceil_log2: exact, no libm log2 */
-        int e;
-        const double f = frexp(norm, &e);
-        s = (f == 0.5 ? e - 1 : e) + 1;
-        if (s < 0)
-            s = 0;
-    }
+    s = halvings(norm);
     div = pow(2.0, s);
     for (i = 0; i < n * n; i++) {
         scaled[i] = A[i] / div;
@@ -335,13 +342,7 @@ void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu
         size = r > size ? r : size;
         size = c > size ? c : size;
     }
-    if (size > 0.5) {                         /* linalg.ceil_log2: exact */
-        int e;
-        const double f = frexp(size, &e);
-        s = (f == 0.5 ? e - 1 : e) + 1;
-        if (s < 0)
-            s = 0;
-    }
+    s = halvings(size);
     h = dt / pow(2.0, s);
     for (i = 0; i < NN; i++)
         for (j = 0; j < N; j++) {

@@ -41,8 +41,8 @@ import numpy as np
 
 from ggins.nav import error_model as em
 from ggins.nav import kalman
-from ggins.nav.linalg import product
 from ggins.nav.aiding import NO_AIDING, Aiding, AidingSample
+from ggins.nav.linalg import product
 from ggins.nav.measurements import (BaroAltitude, GnssPosition, GnssVelocity, GradientMapMatch,
                                     StarTracker)
 from ggins.nav.navigator import ORDER, Navigator, NavigatorState

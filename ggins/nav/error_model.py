@@ -262,13 +262,17 @@ def noise_intensity(nav: Navigator, psd):
     return psd * psd * product(D, D.T)
 
 
+def _halvings(size: float) -> int:
+    """s with size / 2^s ≤ ½: ⌈log₂ size⌉ + 1 when size > ½, else 0 (expm's scaling)."""
+    return max(0, ceil_log2(size) + 1) if size > 0.5 else 0
+
+
 def expm(A):
     """Matrix exponential by scaling and squaring of a Taylor series (small, dense A):
     s = ⌈log₂ ‖A‖∞⌉ + 1 halvings when ‖A‖∞ > ½ (the largest row sum of |A|), the
     series to order 12, s squarings (every sum in ``ggins.nav.linalg``'s orders)."""
     A = np.asarray(A, float)
-    size = row_sums(A).max() if len(A) else 0.0
-    s = max(0, ceil_log2(size) + 1) if size > 0.5 else 0
+    s = _halvings(row_sums(A).max() if len(A) else 0.0)
     A = A / 2.0**s
     term, out = np.eye(len(A)), np.eye(len(A))
     for k in range(1, 13):
@@ -318,8 +322,7 @@ def hold_constants(F, B, Q_u, dt, m):
     Mathematically Van Loan's Φ and Q_d; every sum in ``ggins.nav.linalg``'s orders."""
     n = len(F)
     A = F[:m, :m] * dt
-    size = max(row_sums(A).max(), row_sums(A.T).max()) if m else 0.0
-    s = max(0, ceil_log2(size) + 1) if size > 0.5 else 0
+    s = _halvings(max(row_sums(A).max(), row_sums(A.T).max()) if m else 0.0)
     h = dt / 2.0**s
     X = F[:m] * h
     G = product(B[:m], Q_u, B[:m].T)
