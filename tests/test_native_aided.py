@@ -340,6 +340,30 @@ def test_2_h_of_aided_flight_are_the_pythons_fixed_order_bit_for_bit(core):
     assert rel.max() == 0.0
 
 
+def test_a_step_of_the_core_needs_well_under_64_kB_of_stack(tmp_path):
+    """300 steps of aided_flight (baro, GNSS and star-tracker updates, three filter
+    intervals' discretisations) on a thread of a 48 kB stack (tests/aided_stack.c;
+    measured: 40 kB runs, 36 kB dies; gcc -fstack-usage ≈ 32 kB for the deepest chain);
+    on a 16 kB one it dies of SIGSEGV (main's core needed about 180 kB)."""
+    _needs_cc()
+    exe = cbuild.compile_program([HERE / "aided_stack.c", *(NATIVE / f for f in CORE_FILES)],
+                                 tmp_path / "aided_stack", include_dirs=[NATIVE],
+                                 extra_flags=("-pthread",))
+    p, rows, h = aided_flight(300)
+    values = [p[n] for n in variables.AIDED.names("parameter")]
+    data = [300.0, h, *values]
+    for r, s in rows:
+        data += [*r, s.baro_valid, s.gnss_valid, s.st_valid, s.baro_h, *s.gnss_r, *s.gnss_v,
+                 *s.st_q]
+    (tmp_path / "in.bin").write_bytes(np.array(data, float).tobytes())
+    ok = subprocess.run([str(exe), str(tmp_path / "in.bin"), "48"], capture_output=True,
+                        text=True, timeout=120)
+    assert ok.returncode == 0 and "300 steps on a 48 kB stack" in ok.stdout, ok.stderr
+    small = subprocess.run([str(exe), str(tmp_path / "in.bin"), "16"], capture_output=True,
+                           text=True, timeout=120)
+    assert small.returncode not in (0, 2), small.stderr   # overflowed: the check can fail
+
+
 def test_unusable_measurements_are_refused_alike(core):
     p, rows, h = aided_flight(12)
     a, c = Python(p), Core(core, p)
