@@ -13,7 +13,11 @@
      order the C repeats bit for bit (what that order costs the Python);
    - ``native_bare_host``: the native FMI 2.0 FMU in the bare C host (tests/bare_host.c,
      mode run: setReal of the 29 inputs, setBoolean of the 3 flags, doStep, getReal of
-     every output, the covariance included), CPU time per step per instance.
+     the 52 outputs before P, those the Python step yields: like for like), CPU time per
+     step per instance; ``native_bare_host_with_P`` the same reading every output, the
+     covariance's 784 included;
+   - ``native_core``: the C core alone (tests/aided_stack.c: gga_step, gga_outputs), so
+     that the FMU layer's cost per step is the difference.
    Each is the best of ``repeat`` runs, in CPU time; the ratio divides the two.
 2. ``ggins consistency aided_flight --runs N --duration S`` with ``--navigator native``
    and with the Python navigator, each a child process, wall time (the Monte-Carlo runs
@@ -38,10 +42,17 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 BARE_HOST = REPO / "tests" / "bare_host.c"
 MODEL = "GGAidedNavigator"
-SHIM = "\n".join(["#include \"ggaided_variables.h\""] + [
-    f"#define GGNAV_{n} GGAIDED_{n}" for n in (
-        "MODEL_IDENTIFIER", "NINPUTS", "NOUTPUTS", "FIRST_INPUT", "FIRST_OUTPUT", "NSCALARS",
-        "VR_L", "NBOOLEANS", "FIRST_BOOLEAN")]) + "\n"
+AIDED_STACK = REPO / "tests" / "aided_stack.c"
+
+
+def _shim(covariance: bool) -> str:
+    """tests/bare_host.c's header for GGAidedNavigator: every output, the covariance P
+    included, or (not ``covariance``) the 52 before P, those the Python step yields."""
+    count = "GGAIDED_NOUTPUTS" if covariance else "(GGAIDED_VR_P_0_0 - GGAIDED_FIRST_OUTPUT)"
+    return "\n".join(["#include \"ggaided_variables.h\""] + [
+        f"#define GGNAV_{n} GGAIDED_{n}" for n in (
+            "MODEL_IDENTIFIER", "NINPUTS", "FIRST_INPUT", "FIRST_OUTPUT", "NSCALARS",
+            "VR_L", "NBOOLEANS", "FIRST_BOOLEAN")] + [f"#define GGNAV_NOUTPUTS {count}"]) + "\n"
 
 
 def _inputs(duration: float):
@@ -81,9 +92,10 @@ def python_in_process(duration: float, repeat: int = 3, fixed: bool = False) -> 
             "products": "fixed order" if fixed else "numpy"}
 
 
-def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
+def native_bare_host(fmu_dir, duration: float, repeat: int = 3, covariance=False) -> dict:
     """The native FMI 2.0 GGAidedNavigator in tests/bare_host.c, mode run (two instances,
-    compared bit for bit at every step)."""
+    compared bit for bit at every step), reading the 52 outputs the Python step yields
+    or, with ``covariance``, every output (P's 784 too)."""
     from ggins.build import cc as cbuild
     from ggins.fmi.artifacts import native_fmu
     _, run, reals, flags = _inputs(duration)
@@ -92,7 +104,7 @@ def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
         unzipped = work / "fmu"
         shutil.unpack_archive(str(Path(fmu_dir) / native_fmu(MODEL, 2)), str(unzipped), "zip")
         (work / "shim").mkdir()
-        (work / "shim" / "ggnav_variables.h").write_text(SHIM)
+        (work / "shim" / "ggnav_variables.h").write_text(_shim(covariance))
         exe = cbuild.compile_program([BARE_HOST], work / "bare_host",
                                      include_dirs=[work / "shim", unzipped / "sources"],
                                      extra_flags=("-pthread",))
@@ -113,7 +125,39 @@ def native_bare_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return {"steps": len(run.t) - 1, "instances": 2, "us_cpu_per_step": best,
-            "host": "tests/bare_host.c, mode run"}
+            "host": "tests/bare_host.c, mode run",
+            "outputs": "all, P included" if covariance else "the 52 before P"}
+
+
+def native_core(duration: float, repeat: int = 3) -> dict:
+    """The C core alone (native/ggaided_*.c, no FMU layer: gga_step and gga_outputs per
+    step) in tests/aided_stack.c, on a 1 MiB stack, from the same inputs."""
+    from ggins.build import aided_reference
+    from ggins.build import cc as cbuild
+    from ggins.fmi import variables
+    d, run, reals, flags = _inputs(duration)
+    p = aided_reference._defaults(d)
+    native = REPO / "native"
+    rows = np.column_stack([run.readings[:-1], flags[:-1], reals[:-1]])
+    data = np.r_[len(rows), run.step, [p[n] for n in variables.AIDED.names("parameter")],
+                 rows.ravel()]
+    with tempfile.TemporaryDirectory(prefix="ggins-bench-core-") as tmp:
+        exe = cbuild.compile_program(
+            [AIDED_STACK, *(native / f for f in ("ggnav_core.c", "ggaided_kalman.c",
+                                                 "ggaided_model.c", "ggaided_core.c"))],
+            Path(tmp) / "aided_stack", include_dirs=[native], extra_flags=("-pthread",))
+        (Path(tmp) / "in.bin").write_bytes(np.asarray(data, float).tobytes())
+        best = float("inf")
+        for _ in range(repeat):
+            out = subprocess.run([str(exe), str(Path(tmp) / "in.bin"), "1024"],
+                                 capture_output=True, text=True, timeout=1800)
+            m = re.search(r"([0-9.]+) us CPU per step", out.stdout)
+            if out.returncode != 0 or m is None:
+                raise RuntimeError(f"aided_stack failed (exit {out.returncode}): "
+                                   f"{out.stderr[-500:]}")
+            best = min(best, float(m.group(1)))
+    return {"steps": len(rows), "us_cpu_per_step": best,
+            "host": "tests/aided_stack.c: gga_step and gga_outputs, no FMU layer"}
 
 
 def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
@@ -122,20 +166,31 @@ def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
     py = python_in_process(duration, repeat)
     fixed = python_in_process(duration, repeat, fixed=True)
     host = native_bare_host(fmu_dir, duration, repeat)
+    with_p = native_bare_host(fmu_dir, duration, repeat, covariance=True)
+    core = native_core(duration, repeat)
     return {"duration_s": duration, "python_in_process": py, "python_fixed_order": fixed,
-            "native_bare_host": host,
+            "native_bare_host": host, "native_bare_host_with_P": with_p, "native_core": core,
             "ratio_python_over_native_bare_host": py["us_cpu_per_step"] / host["us_cpu_per_step"],
+            "ratio_python_over_native_bare_host_with_P":
+                py["us_cpu_per_step"] / with_p["us_cpu_per_step"],
+            "ratio_python_over_native_core": py["us_cpu_per_step"] / core["us_cpu_per_step"],
+            "fmu_layer_us_per_step": host["us_cpu_per_step"] - core["us_cpu_per_step"],
             "ratio_fixed_order_over_numpy": fixed["us_cpu_per_step"] / py["us_cpu_per_step"]}
 
 
 def summary(doc: dict) -> str:
-    """The per-step line of the table."""
+    """The per-step lines of the table."""
+    us = lambda key: doc[key]["us_cpu_per_step"]  # noqa: E731
     return (f"aided navigator, {doc['duration_s']:g} s at 100 Hz: Python in process "
-            f"{doc['python_in_process']['us_cpu_per_step']:.1f} us CPU/step (in the fixed "
-            f"order {doc['python_fixed_order']['us_cpu_per_step']:.1f}: "
-            f"{doc['ratio_fixed_order_over_numpy']:.2f}x), native in the bare C host "
-            f"{doc['native_bare_host']['us_cpu_per_step']:.2f} us CPU/step: ratio "
-            f"{doc['ratio_python_over_native_bare_host']:.1f}")
+            f"{us('python_in_process'):.1f} us CPU/step (in the fixed order "
+            f"{us('python_fixed_order'):.1f}: {doc['ratio_fixed_order_over_numpy']:.2f}x), "
+            f"native in the bare C host {us('native_bare_host'):.2f} us CPU/step (the 52 "
+            f"outputs the Python yields): ratio {doc['ratio_python_over_native_bare_host']:.1f}"
+            f"\n  the native reading P's 784 too: {us('native_bare_host_with_P'):.2f} us CPU/"
+            f"step (ratio {doc['ratio_python_over_native_bare_host_with_P']:.1f}); the C core "
+            f"alone, no FMU layer: {us('native_core'):.2f} us CPU/step (ratio "
+            f"{doc['ratio_python_over_native_core']:.1f}; the FMU layer "
+            f"{doc['fmu_layer_us_per_step']:.2f} us/step)")
 
 
 def consistency(fmu_dir, runs: int, duration: float) -> dict:

@@ -1,6 +1,7 @@
 /* The native aided core's stack: steps of the C core (native/ggaided_*.c, no FMU layer)
  * on a thread whose stack is only STACK_KB kB (tests/test_native_aided.py). A step
- * that needs more overflows it and the process dies of SIGSEGV.
+ * that needs more overflows it and the process dies of SIGSEGV. It prints the CPU time
+ * per step (gga_step and gga_outputs), the core's cost (benchmarks/native_aided.py).
  *
  *   aided_stack INPUT STACK_KB
  *
@@ -9,6 +10,7 @@
 #include <pthread.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <time.h>
 
 #include "ggaided_core.h"
 
@@ -18,6 +20,7 @@ static struct {
     long n;
     double h, par[31], *rows;
     int failed;
+    double cpu;                /* CPU seconds of the steps */
 } in;
 
 static void *run(void *unused)
@@ -27,6 +30,7 @@ static void *run(void *unused)
     char err[512];
     long k;
     int i;
+    clock_t c0;
     (void)unused;
     for (i = 0; i < GGA_NSETTINGS; i++)
         (&set.interval)[i] = in.par[18 + i];
@@ -35,6 +39,7 @@ static void *run(void *unused)
         in.failed = 1;
         return NULL;
     }
+    c0 = clock();
     for (k = 0; k < in.n; k++) {
         const double *r = in.rows + ROW * k;
         gga_sample z = {(int)r[18], (int)r[19], (int)r[20], r[21], {r[22], r[23], r[24]},
@@ -47,6 +52,7 @@ static void *run(void *unused)
         }
         gga_outputs(&s, out);
     }
+    in.cpu = (double)(clock() - c0) / CLOCKS_PER_SEC;
     return NULL;
 }
 
@@ -76,6 +82,7 @@ int main(int argc, char **argv)
         return 2;
     }
     free(in.rows);
-    printf("aided_stack: %ld steps on a %s kB stack\n", in.n, argv[2]);
+    printf("aided_stack: %ld steps on a %s kB stack, %.3f us CPU per step\n", in.n, argv[2],
+           in.n ? 1e6 * in.cpu / (double)in.n : 0.0);
     return in.failed;
 }
