@@ -274,81 +274,32 @@ int gga_bias_to_readings(const double D[NB][GGNAV_NREADINGS], double Dplus[GGNAV
     return 0;
 }
 
-/* The nonzeros of an n x n row-major B, row by row (n <= 2 GGA_N). */
-typedef struct {
-    int start[2 * GGA_N + 1], col[4 * GGA_N * GGA_N];
-    double val[4 * GGA_N * GGA_N];
-} csr_t;
-
-static void csr_of(int n, const double *B, csr_t *c)
+/* error_model._halvings: s with size / 2^s <= 1/2, ceil(log2 size) + 1 when size >
+ * 1/2 (linalg.ceil_log2: exact, from frexp, no libm log2), else 0. */
+static int halvings(double size)
 {
-    int l, j, p = 0;
-    for (l = 0; l < n; l++) {
-        c->start[l] = p;
-        for (j = 0; j < n; j++)
-            if (B[l * n + j] != 0.0) {
-                c->col[p] = j;
-                c->val[p++] = B[l * n + j];
-            }
-    }
-    c->start[n] = p;
-}
-
-/* C = A B with B's nonzeros given: gga_matmul's sums, in its order, for a B used by
- * many products (the Taylor terms' scaled M). */
-static void matmul_csr(int n, const double *A, const csr_t *B, double *C)
-{
-    int i, l, p;
-    for (i = 0; i < n * n; i++)
-        C[i] = 0.0;
-    for (i = 0; i < n; i++) {
-        double *c = C + i * n;
-        for (l = 0; l < n; l++) {
-            const double a = A[i * n + l];
-            if (a == 0.0)
-                continue;
-            for (p = B->start[l]; p < B->start[l + 1]; p++)
-                c[B->col[p]] = c[B->col[p]] + a * B->val[p];
-        }
-    }
-}
-
-/* C = B B from B's nonzeros alone: row i's nonzeros come in column order, so each
- * element is summed in gga_matmul's order. */
-static void square_csr(int n, const csr_t *B, double *C)
-{
-    int i, p, q;
-    for (i = 0; i < n * n; i++)
-        C[i] = 0.0;
-    for (i = 0; i < n; i++) {
-        double *c = C + i * n;
-        for (p = B->start[i]; p < B->start[i + 1]; p++) {
-            const double a = B->val[p];
-            const int l = B->col[p];
-            for (q = B->start[l]; q < B->start[l + 1]; q++)
-                c[B->col[q]] = c[B->col[q]] + a * B->val[q];
-        }
-    }
+    int e, s;
+    double f;
+    if (!(size > 0.5))
+        return 0;
+    f = frexp(size, &e);
+    s = (f == 0.5 ? e - 1 : e) + 1;
+    return s < 0 ? 0 : s;
 }
 
 /* error_model.expm: scaling and squaring of the Taylor series to order 12. */
 void gga_expm(int n, const double *A, double *E, double *work)
 {
     double *term = work, *next = work + n * n, *scaled = work + 2 * n * n, norm = 0.0, div;
-    csr_t csr;
     int s = 0, i, j, k;
-    for (i = 0; i < n; i++) {                 /* max row sum of |A| */
+    for (i = 0; i < n; i++) {                 /* linalg.row_sums, then their largest */
         double r = 0.0;
         for (j = 0; j < n; j++)
-            r += fabs(A[i * n + j]);
+            r = r + fabs(A[i * n + j]);
         if (r > norm)
             norm = r;
     }
-    if (norm > 0.5) {
-        s = (int)ceil(log2(norm)) + 1;
-        if (s < 0)
-            s = 0;
-    }
+    s = halvings(norm);
     div = pow(2.0, s);
     for (i = 0; i < n * n; i++) {
         scaled[i] = A[i] / div;
@@ -356,49 +307,89 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
     for (i = 0; i < n; i++)
         term[i * n + i] = E[i * n + i] = 1.0;
-    csr_of(n, scaled, &csr);
     for (k = 1; k <= 12; k++) {
-        matmul_csr(n, term, &csr, next);
+        gga_product(n, n, n, term, 0, scaled, next);
         for (i = 0; i < n * n; i++) {
-            term[i] = next[i] == 0.0 ? 0.0 : next[i] / k;   /* 0 / k is 0 */
+            term[i] = next[i] / k;
             E[i] = E[i] + term[i];
         }
     }
-    for (k = 0; k < s; k++) {                 /* E <- E E, both sides from E's nonzeros */
-        csr_of(n, E, &csr);
-        square_csr(n, &csr, next);
+    for (k = 0; k < s; k++) {                 /* E <- E E */
+        gga_product(n, n, n, E, 0, E, next);
         memcpy(E, next, sizeof(double) * (size_t)n * (size_t)n);
     }
 }
 
-/* error_model.discretise: Van Loan's method. */
+/* error_model.hold_constants(F, B, Q_u, dt, 15), i.e. discretise(F, B, Q_u, dt,
+ * constants=12): the decoded-sample biases are random constants (zero rows of F and B).
+ * Phi = exp(F dt) = [[Phi11, Phi12], [0, I]], Qd = [[Q, 0], [0, 0]] by scaling, the
+ * series over h = dt / 2^s and s doublings, in the Python's order (its docstring). */
 void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
-                    double Phi[N][N], double Qd[N][N])
+                    double *Phi, double *Qd, int ld, double work[GGA_DISCRETISE_WORK])
 {
-    enum { M2 = 2 * N };
-    static const int n = N;
-    double E[M2 * M2], work[3 * M2 * M2], BQ[N * NB], G[N * N];
-    /* M in expm's third buffer (scaled there in place), E12 and Q in its first two once
-     * it is done: the stack a step needs stays under 200 kB. */
-    double *M = work + 2 * M2 * M2, *E12 = work, *Q = work + N * N;
-    int i, j;
-    gga_matmul(N, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);
-    gga_matmul(N, NB, N, BQ, 0, &B[0][0], 1, G);
-    memset(M, 0, sizeof(double) * M2 * M2);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            M[i * M2 + j] = -F[i][j] * dt;
-            M[i * M2 + n + j] = G[i * n + j] * dt;
-            M[(n + i) * M2 + n + j] = F[j][i] * dt;
+    enum { W = NN * N, S2 = NN * NN };
+    double *X = work, *term = X + W, *top = term + W, *next = top + W;   /* NN x N */
+    double *X11 = next + W, *T1 = X11 + S2, *D = T1 + S2, *Y = D + S2, *Q = Y + S2,
+           *T2 = Q + S2;                                                   /* NN x NN */
+    double BQ[NN * NB], G[NN * NN], size = 0.0, h;
+    int s = 0, i, j, k;
+    for (i = 0; i < NN; i++) {                /* the largest row and column sums of |F11 dt| */
+        double r = 0.0, c = 0.0;
+        for (j = 0; j < NN; j++) {
+            r = r + fabs(F[i][j] * dt);
+            c = c + fabs(F[j][i] * dt);
         }
-    gga_expm(M2, M, E, work);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) {
-            Phi[i][j] = E[(n + j) * M2 + n + i];
-            E12[i * n + j] = E[i * M2 + n + j];
+        size = r > size ? r : size;
+        size = c > size ? c : size;
+    }
+    s = halvings(size);
+    h = dt / pow(2.0, s);
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < N; j++) {
+            X[i * N + j] = F[i][j] * h;
+            term[i * N + j] = top[i * N + j] = i == j ? 1.0 : 0.0;
         }
-    gga_matmul(N, N, N, &Phi[0][0], 0, E12, 0, Q);
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++)
-            Qd[i][j] = 0.5 * (Q[i * n + j] + Q[j * n + i]);
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < NN; j++)
+            X11[i * NN + j] = X[i * N + j];
+    gga_matmul(NN, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);     /* G = (B1 Q_u) B1^T */
+    gga_matmul(NN, NB, NN, BQ, 0, &B[0][0], 1, G);
+    for (i = 0; i < NN; i++)
+        for (j = 0; j < NN; j++)
+            Q[i * NN + j] = D[i * NN + j] = 0.5 * (G[i * NN + j] + G[j * NN + i]) * h;
+    for (k = 1; k <= 12; k++) {
+        for (i = 0; i < NN; i++)              /* term[:, :m], contiguous */
+            for (j = 0; j < NN; j++)
+                T1[i * NN + j] = term[i * N + j];
+        gga_product(NN, NN, N, T1, 0, X, next);
+        for (i = 0; i < W; i++) {
+            term[i] = next[i] / k;
+            top[i] = top[i] + term[i];
+        }
+        gga_product(NN, NN, NN, X11, 0, D, Y);
+        for (i = 0; i < NN; i++)
+            for (j = 0; j < NN; j++)
+                D[i * NN + j] = (Y[i * NN + j] + Y[j * NN + i]) / (k + 1);
+        for (i = 0; i < S2; i++)
+            Q[i] = Q[i] + D[i];
+    }
+    for (k = 0; k < s; k++) {                 /* doubling: Q first, with the old Phi11 */
+        for (i = 0; i < NN; i++)
+            for (j = 0; j < NN; j++)
+                T1[i * NN + j] = top[i * N + j];
+        gga_product(NN, NN, NN, T1, 0, Q, Y);
+        gga_matmul(NN, NN, NN, Y, 0, T1, 1, T2);
+        for (i = 0; i < S2; i++)
+            Q[i] = T2[i] + Q[i];
+        gga_product(NN, NN, N, T1, 0, top, next);
+        for (i = 0; i < NN; i++)
+            for (j = NN; j < N; j++)
+                next[i * N + j] = next[i * N + j] + top[i * N + j];
+        memcpy(top, next, sizeof(double) * W);
+    }
+    for (i = 0; i < N; i++)
+        for (j = 0; j < N; j++) {
+            Phi[i * ld + j] = i < NN ? top[i * N + j] : i == j ? 1.0 : 0.0;
+            Qd[i * ld + j] = i < NN && j < NN ? 0.5 * (Q[i * NN + j] + Q[j * NN + i]) : 0.0;
+        }
 }
