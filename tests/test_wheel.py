@@ -33,8 +33,8 @@ def test_ggins_build_from_an_installed_wheel_writes_the_native_fmus(tmp_path):
     assert "Deprecat" not in r.stdout + r.stderr, "the wheel builds with a deprecation warning"
     (wheel,) = dist.glob("ggins-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
-    for f in ("ggnav_core.c", "ggnav_core.h", "ggnav_fmu.c", "ggnav_fmu.h", "ggnav_fmustate.c",
-              "ggnav_fmi2.c", "ggnav_fmi3.c"):
+    for f in ("ggnav_core.c", "ggnav_core.h", "ggnav_fmu.c", "ggfmu.h", "ggfmu.c",
+              "ggfmu_state.c", "ggfmu_fmi2.c", "ggfmu_fmi3.c"):
         assert f"ggins/native/{f}" in names, f
     for f in ("vehicle_slave.py", "rigidbody.py", "README.md"):     # the example vehicle
         assert f"ggins/vehicle_example/{f}" in names, f

@@ -171,7 +171,7 @@ MUTATIONS = [
     Mutation("c-omega2-in-gdot", "native/ggnav_core.c",
              "s13*bz + wx*wb - ww*bx;", "s13*bz;",
              "Ω² dropped from the x component of the C core's ġ", optional=True),
-    Mutation("c-state-t0", "native/ggnav_fmustate.c",
+    Mutation("c-state-t0", "native/ggfmu_state.c",
              "    g->t0 = s->t0;\n", "",
              "the native FMU's setFMUstate does not restore the start time t0", optional=True),
 ]

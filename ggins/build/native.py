@@ -76,15 +76,20 @@ class NativeModel:
         return native_fmu(self.identifier, fmi)
 
 
-#: The native models, by model identifier: what ``ggins build`` builds as "native".
-def _c_files(*files: str, wrapper: str) -> dict:
+def _c_files(*files: str, wrapper: str = "ggfmu_fmi{}.c") -> dict:
     return {fmi: (*files, wrapper.format(fmi)) for fmi in (2, 3)}
 
 
+#: The FMU layer every native model shares (native/ggfmu*.c/.h): lifecycle, values and
+#: FMU states; its FMI 2.0 or 3.0 entry points (ggfmu_fmi2.c, ggfmu_fmi3.c) come last.
+LAYER_HEADERS = ("ggfmu.h", "ggfmu_blob.h")
+LAYER_FILES = ("ggfmu.c", "ggfmu_state.c", "ggfmu_blob.c")
+
+
+#: The native models, by model identifier: what ``ggins build`` builds as "native".
 NATIVE_MODELS = {m.identifier: m for m in (
-    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", "ggnav_fmu.h", "ggfmu_blob.h"),
-                _c_files("ggnav_core.c", "ggnav_fmu.c", "ggnav_fmustate.c", "ggfmu_blob.c",
-                         wrapper="ggnav_fmi{}.c")),
+    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", *LAYER_HEADERS),
+                _c_files("ggnav_core.c", "ggnav_fmu.c", *LAYER_FILES)),
     # The aided navigator: the navigator's core under the filter (ggaided_core.h).
     NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", "ggaided_fmu.h",
                                           "ggfmu_blob.h"),

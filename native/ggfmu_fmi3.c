@@ -1,16 +1,18 @@
-/* The GGNavigator FMU's FMI 3.0 co-simulation interface: the variables of FMI 2.0
- * as arrays (value references per variable, see ggnav_variables.h), the shared
- * model (ggnav_fmu.h) behind. No event mode, no clocks, no intermediate update:
+/* The FMI 3.0 co-simulation interface of every native FMU: the variables of FMI 2.0
+ * as arrays (value references per variable, see <prefix>_variables.h), the FMU layer
+ * (ggfmu.h) and this library's model behind. No event mode, no clocks, no intermediate update:
  * those calls return an error and log why, and the model-exchange and
  * scheduled-execution instantiations return NULL; every function of
  * fmi3Functions.h is defined, as importers load them all. Nothing here computes. */
 #include "fmi3Functions.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "ggnav_build.h"
-#include "ggnav_fmu.h"
+#include "ggfmu.h"
+
+#define M (&ggfmu_this_model)
 
 #define INSTANCE(c)                        \
     gg_instance *g = gg_instance_of(c);    \
@@ -44,6 +46,14 @@ static void refuse(fmi3InstanceEnvironment env, fmi3LogMessageCallback log, cons
         log(env, fmi3Error, "logStatusError", why);
 }
 
+/* Model exchange, scheduled execution: "MODEL: this FMU supports co-simulation only". */
+static void co_simulation_only(fmi3InstanceEnvironment env, fmi3LogMessageCallback log)
+{
+    char why[128];
+    snprintf(why, sizeof why, "%s: this FMU supports co-simulation only", M->identifier);
+    refuse(env, log, why);
+}
+
 fmi3Instance fmi3InstantiateCoSimulation(
     fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
     fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
@@ -52,23 +62,23 @@ fmi3Instance fmi3InstantiateCoSimulation(
     fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate)
 {
     gg_host host;
-    const char *problem = NULL;
+    char problem[256] = "";
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)intermediateUpdate;
     if (!instanceName || !instanceName[0])
-        problem = GGNAV_MODEL_IDENTIFIER ": fmi3InstantiateCoSimulation: the instance name is "
-                  "empty";
-    else if (!instantiationToken || strcmp(instantiationToken, GGNAV_TOKEN) != 0)
-        problem = GGNAV_MODEL_IDENTIFIER ": fmi3InstantiateCoSimulation: the instantiation "
-                  "token is not this FMU's (" GGNAV_TOKEN "): another build of the model "
-                  "description?";
+        snprintf(problem, sizeof problem, "%s: fmi3InstantiateCoSimulation: the instance name "
+                 "is empty", M->identifier);
+    else if (!instantiationToken || strcmp(instantiationToken, M->token) != 0)
+        snprintf(problem, sizeof problem, "%s: fmi3InstantiateCoSimulation: the instantiation "
+                 "token is not this FMU's (%s): another build of the model description?",
+                 M->identifier, M->token);
     else if (eventModeUsed)
-        problem = GGNAV_MODEL_IDENTIFIER ": fmi3InstantiateCoSimulation: this FMU has no "
-                  "event mode (hasEventMode=\"false\")";
+        snprintf(problem, sizeof problem, "%s: fmi3InstantiateCoSimulation: this FMU has no "
+                 "event mode (hasEventMode=\"false\")", M->identifier);
     else if (nRequiredIntermediateVariables > 0)
-        problem = GGNAV_MODEL_IDENTIFIER ": fmi3InstantiateCoSimulation: this FMU provides no "
-                  "intermediate update";
-    if (problem) {
+        snprintf(problem, sizeof problem, "%s: fmi3InstantiateCoSimulation: this FMU provides "
+                 "no intermediate update", M->identifier);
+    if (problem[0]) {
         refuse(instanceEnvironment, logMessage, problem);
         return NULL;
     }
@@ -89,8 +99,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
 {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible;
     (void)loggingOn;
-    refuse(instanceEnvironment, logMessage,
-           GGNAV_MODEL_IDENTIFIER ": this FMU supports co-simulation only");
+    co_simulation_only(instanceEnvironment, logMessage);
     return NULL;
 }
 
@@ -102,8 +111,7 @@ fmi3Instance fmi3InstantiateScheduledExecution(
 {
     (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible;
     (void)loggingOn; (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
-    refuse(instanceEnvironment, logMessage,
-           GGNAV_MODEL_IDENTIFIER ": this FMU supports co-simulation only");
+    co_simulation_only(instanceEnvironment, logMessage);
     return NULL;
 }
 
@@ -178,10 +186,7 @@ NO_SUCH_TYPE(fmi3GetInt16, "Int16", fmi3Int16, NOTHING)
 NO_SUCH_TYPE(fmi3GetUInt16, "UInt16", fmi3UInt16, NOTHING)
 NO_SUCH_TYPE(fmi3GetInt32, "Int32", fmi3Int32, NOTHING)
 NO_SUCH_TYPE(fmi3GetUInt32, "UInt32", fmi3UInt32, NOTHING)
-NO_SUCH_TYPE(fmi3GetInt64, "Int64", fmi3Int64, NOTHING)
 NO_SUCH_TYPE(fmi3GetUInt64, "UInt64", fmi3UInt64, NOTHING)
-NO_SUCH_TYPE(fmi3GetBoolean, "Boolean", fmi3Boolean, NOTHING)
-NO_SUCH_TYPE(fmi3GetString, "String", fmi3String, NOTHING)
 NO_SUCH_TYPE(fmi3SetFloat32, "Float32", fmi3Float32, const)
 NO_SUCH_TYPE(fmi3SetInt8, "Int8", fmi3Int8, const)
 NO_SUCH_TYPE(fmi3SetUInt8, "UInt8", fmi3UInt8, const)
@@ -189,10 +194,100 @@ NO_SUCH_TYPE(fmi3SetInt16, "Int16", fmi3Int16, const)
 NO_SUCH_TYPE(fmi3SetUInt16, "UInt16", fmi3UInt16, const)
 NO_SUCH_TYPE(fmi3SetInt32, "Int32", fmi3Int32, const)
 NO_SUCH_TYPE(fmi3SetUInt32, "UInt32", fmi3UInt32, const)
-NO_SUCH_TYPE(fmi3SetInt64, "Int64", fmi3Int64, const)
 NO_SUCH_TYPE(fmi3SetUInt64, "UInt64", fmi3UInt64, const)
-NO_SUCH_TYPE(fmi3SetBoolean, "Boolean", fmi3Boolean, const)
-NO_SUCH_TYPE(fmi3SetString, "String", fmi3String, const)
+
+/* The Boolean inputs, if the model has any: fmi3Boolean is a bool, passed through ints,
+ * one value per reference (they are scalars). */
+#define MAX_BOOLEANS 256
+
+static int boolean_counts(gg_instance *g, const char *fn, size_t nvr, size_t nvalues)
+{
+    if (nvr != nvalues) {
+        gg_log(g, GG_ERROR, "%s: the value references hold %lu values, %lu given", fn,
+               (unsigned long)nvr, (unsigned long)nvalues);
+        return 0;
+    }
+    if (nvr > MAX_BOOLEANS) {
+        gg_log(g, GG_ERROR, "%s: more than %d value references in one call", fn, MAX_BOOLEANS);
+        return 0;
+    }
+    return 1;
+}
+
+fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                          size_t nValueReferences, fmi3Boolean values[], size_t nValues)
+{
+    int v[MAX_BOOLEANS];
+    size_t i;
+    gg_status st;
+    INSTANCE(instance);
+    if (M->nbooleans == 0)
+        return (fmi3Status)gg_no_such_type(g, "fmi3GetBoolean", "Boolean", nValueReferences);
+    if (!boolean_counts(g, "fmi3GetBoolean", nValueReferences, nValues))
+        return fmi3Error;
+    st = gg_get_booleans(g, "fmi3GetBoolean", 3, valueReferences, nValueReferences,
+                         nValueReferences && values ? v : NULL);
+    for (i = 0; st == GG_OK && i < nValueReferences; i++)
+        values[i] = v[i] != 0;
+    return (fmi3Status)st;
+}
+
+fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                          size_t nValueReferences, const fmi3Boolean values[], size_t nValues)
+{
+    int v[MAX_BOOLEANS];
+    size_t i;
+    INSTANCE(instance);
+    if (M->nbooleans == 0)
+        return (fmi3Status)gg_no_such_type(g, "fmi3SetBoolean", "Boolean", nValueReferences);
+    if (!boolean_counts(g, "fmi3SetBoolean", nValueReferences, nValues))
+        return fmi3Error;
+    for (i = 0; values && i < nValueReferences; i++)
+        v[i] = values[i] ? 1 : 0;
+    return (fmi3Status)gg_set_booleans(g, "fmi3SetBoolean", 3, valueReferences, nValueReferences,
+                                       nValueReferences && values ? v : NULL);
+}
+
+/* The Int64 and String variables, if the model has any (its own callbacks). */
+fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, fmi3Int64 values[], size_t nValues)
+{
+    INSTANCE(instance);
+    if (!M->get_integers)
+        return (fmi3Status)gg_no_such_type(g, "fmi3GetInt64", "Int64", nValueReferences);
+    return (fmi3Status)M->get_integers(g, "fmi3GetInt64", 3, valueReferences, nValueReferences,
+                                       values, nValues);
+}
+
+fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                        size_t nValueReferences, const fmi3Int64 values[], size_t nValues)
+{
+    INSTANCE(instance);
+    if (!M->set_integers)
+        return (fmi3Status)gg_no_such_type(g, "fmi3SetInt64", "Int64", nValueReferences);
+    return (fmi3Status)M->set_integers(g, "fmi3SetInt64", 3, valueReferences, nValueReferences,
+                                       values, nValues);
+}
+
+fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, fmi3String values[], size_t nValues)
+{
+    INSTANCE(instance);
+    if (!M->get_strings)
+        return (fmi3Status)gg_no_such_type(g, "fmi3GetString", "String", nValueReferences);
+    return (fmi3Status)M->get_strings(g, "fmi3GetString", 3, valueReferences, nValueReferences,
+                                      values, nValues);
+}
+
+fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueReferences[],
+                         size_t nValueReferences, const fmi3String values[], size_t nValues)
+{
+    INSTANCE(instance);
+    if (!M->set_strings)
+        return (fmi3Status)gg_no_such_type(g, "fmi3SetString", "String", nValueReferences);
+    return (fmi3Status)M->set_strings(g, "fmi3SetString", 3, valueReferences, nValueReferences,
+                                      values, nValues);
+}
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                          size_t nValueReferences, size_t valueSizes[], fmi3Binary values[],

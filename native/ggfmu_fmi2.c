@@ -1,12 +1,14 @@
-/* The GGNavigator FMU's FMI 2.0 co-simulation interface: FMI types and names in,
- * the shared model (ggnav_fmu.h) behind. Nothing here computes. */
+/* The FMI 2.0 co-simulation interface of every native FMU: FMI types and names in,
+ * the FMU layer (ggfmu.h) and this library's model behind. Nothing here computes. */
 #include "fmi2Functions.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "ggnav_build.h"
-#include "ggnav_fmu.h"
+#include "ggfmu.h"
+
+#define M (&ggfmu_this_model)
 
 /* Every function starts by finding its live instance; a bad handle is an error. */
 #define INSTANCE(c)                        \
@@ -53,8 +55,8 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 {
     gg_host host;
     const char *name = instanceName ? instanceName : "";
-    const char *problem = NULL;
-    (void)fmuResourceLocation;   /* the navigator needs no resources */
+    char problem[256] = "";
+    (void)fmuResourceLocation;   /* no model needs resources */
     (void)visible;
     if (!functions)
         return NULL;
@@ -65,17 +67,17 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     host.function = NULL;
     host.environment = functions->componentEnvironment;
     if (!instanceName || !instanceName[0])
-        problem = "the instance name is empty";
+        snprintf(problem, sizeof problem, "the instance name is empty");
     else if (fmuType != fmi2CoSimulation)
-        problem = "this FMU supports co-simulation only";
-    else if (!fmuGUID || strcmp(fmuGUID, GGNAV_TOKEN) != 0)
-        problem = "the GUID is not this FMU's (" GGNAV_TOKEN "): another build of the "
-                  "model description?";
-    if (problem) {
+        snprintf(problem, sizeof problem, "this FMU supports co-simulation only");
+    else if (!fmuGUID || strcmp(fmuGUID, M->token) != 0)
+        snprintf(problem, sizeof problem, "the GUID is not this FMU's (%s): another build of "
+                 "the model description?", M->token);
+    if (problem[0]) {
         if (functions->logger)
             functions->logger(functions->componentEnvironment, name, fmi2Error,
-                              "logStatusError", "%s: fmi2Instantiate: %s",
-                              GGNAV_MODEL_IDENTIFIER, problem);
+                              "logStatusError", "%s: fmi2Instantiate: %s", M->identifier,
+                              problem);
         return NULL;
     }
     return gg_new(name, &host, loggingOn);
@@ -135,21 +137,61 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return (fmi2Status)gg_set_reals(g, "fmi2SetReal", 2, vr, nvr, value, nvr);
 }
 
-#define NO_SUCH_TYPE(fn, type, value_type, constness)                                      \
-    fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,              \
-                  constness value_type value[])                                            \
-    {                                                                                      \
-        INSTANCE(c);                                                                       \
-        (void)vr; (void)value;                                                             \
-        return (fmi2Status)gg_no_such_type(g, #fn, type, nvr);                             \
-    }
-#define NOTHING
-NO_SUCH_TYPE(fmi2GetInteger, "Integer", fmi2Integer, NOTHING)
-NO_SUCH_TYPE(fmi2GetBoolean, "Boolean", fmi2Boolean, NOTHING)
-NO_SUCH_TYPE(fmi2GetString, "String", fmi2String, NOTHING)
-NO_SUCH_TYPE(fmi2SetInteger, "Integer", fmi2Integer, const)
-NO_SUCH_TYPE(fmi2SetBoolean, "Boolean", fmi2Boolean, const)
-NO_SUCH_TYPE(fmi2SetString, "String", fmi2String, const)
+/* The Boolean inputs (fmi2Boolean is an int), if the model has any. */
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Boolean value[])
+{
+    INSTANCE(c);
+    if (M->nbooleans == 0)
+        return (fmi2Status)gg_no_such_type(g, "fmi2GetBoolean", "Boolean", nvr);
+    return (fmi2Status)gg_get_booleans(g, "fmi2GetBoolean", 2, vr, nvr, value);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Boolean value[])
+{
+    INSTANCE(c);
+    if (M->nbooleans == 0)
+        return (fmi2Status)gg_no_such_type(g, "fmi2SetBoolean", "Boolean", nvr);
+    return (fmi2Status)gg_set_booleans(g, "fmi2SetBoolean", 2, vr, nvr, value);
+}
+
+/* The Integer and String variables, if the model has any (its own callbacks). */
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          fmi2Integer value[])
+{
+    INSTANCE(c);
+    if (!M->get_integers)
+        return (fmi2Status)gg_no_such_type(g, "fmi2GetInteger", "Integer", nvr);
+    return (fmi2Status)M->get_integers(g, "fmi2GetInteger", 2, vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                          const fmi2Integer value[])
+{
+    INSTANCE(c);
+    if (!M->set_integers)
+        return (fmi2Status)gg_no_such_type(g, "fmi2SetInteger", "Integer", nvr);
+    return (fmi2Status)M->set_integers(g, "fmi2SetInteger", 2, vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         fmi2String value[])
+{
+    INSTANCE(c);
+    if (!M->get_strings)
+        return (fmi2Status)gg_no_such_type(g, "fmi2GetString", "String", nvr);
+    return (fmi2Status)M->get_strings(g, "fmi2GetString", 2, vr, nvr, value, nvr);
+}
+
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                         const fmi2String value[])
+{
+    INSTANCE(c);
+    if (!M->set_strings)
+        return (fmi2Status)gg_no_such_type(g, "fmi2SetString", "String", nvr);
+    return (fmi2Status)M->set_strings(g, "fmi2SetString", 2, vr, nvr, value, nvr);
+}
 
 /* ----------------------------------------------------------------- FMU state */
 
@@ -242,8 +284,9 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 {
     INSTANCE(c);
     (void)vr; (void)nvr; (void)order; (void)value;
-    return (fmi2Status)gg_unsupported(g, "fmi2SetRealInputDerivatives",
-                                      "the navigator does not interpolate its inputs");
+    gg_log(g, GG_ERROR, "fmi2SetRealInputDerivatives: the %s does not interpolate its inputs",
+           M->what);
+    return fmi2Error;
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[],
