@@ -1,99 +1,54 @@
-/* The GGAidedNavigator FMU's lifecycle and values around the aided core, shared by
- * the FMI 2.0 and FMI 3.0 wrappers (see ggaided_fmu.h): GGNavigator's (ggnav_fmu.c)
- * with the aiding inputs, their Boolean flags and the filter. It mirrors the lifecycle
- * of the Python slave (ggins/fmi/slave.py, fmu_src/ggaided_slave.py) where FMI allows,
- * and does what pythonfmu cannot: invalid parameters make exitInitializationMode
- * return an error naming the parameter.
+/* GGAidedNavigator in the native FMU layer (ggfmu.h): the aided core (ggaided_core.h,
+ * GGNavigator's core under the filter) and what only it knows: its parameter ranges
+ * (GGNavigator's and the filter's), building it at exitInitializationMode, its step
+ * with the aiding inputs and their Boolean flags, its outputs (the covariance P
+ * included), and its fields of the FMU state (docs/fmu_state.md, "Native
+ * GGAidedNavigator": GGNavigator's, then the filter's and the flags) with their
+ * validation. It mirrors the Python slave (ggins/fmi/slave.py, fmu_src/ggaided_slave.py)
+ * where FMI allows.
  */
-#include "ggaided_fmu.h"
+#include "ggfmu.h"
+#include "ggaided_build.h"
+#include "ggaided_core.h"
+#include "ggaided_variables.h"
 
 #include <math.h>
-#include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
+GG_CHECK_INTERFACE(GGAIDED);
 /* The generated interface and the core agree on the sizes. */
 typedef char gg_inputs_are_readings_and_aiding[GGAIDED_NINPUTS == GGNAV_NREADINGS + 11 ? 1 : -1];
 typedef char gg_parameters_are_the_core_s[GGAIDED_NPARAMETERS == 18 + GGA_NSETTINGS ? 1 : -1];
 typedef char gg_outputs_are_the_core_s[GGAIDED_NOUTPUTS == GGA_NOUTPUTS + GGA_NF * GGA_NF ? 1 : -1];
 typedef char gg_booleans_are_the_flags[GGAIDED_NBOOLEANS == 3 ? 1 : -1];
+typedef char gg_booleans_follow_the_reals[GGAIDED_FIRST_BOOLEAN
+                                          == GGAIDED_FIRST_OUTPUT + GGAIDED_NOUTPUTS ? 1 : -1];
 typedef char gg_settings_are_the_parameters[GGAIDED_VR_st_sigma - GGAIDED_VR_filter_interval
                                             == GGA_NSETTINGS - 1 ? 1 : -1];
 
-#define MESSAGE_SIZE 1024
+#define NS GGNAV_STATE_SIZE
+#define ND GGNAV_DECODED_SIZE
+#define ORDER GGNAV_ORDER
+#define NF GGA_NF
+#define N GGA_N
+#define NN GGA_N_NAV
+#define NB GGA_NB
 
-/* Parameter i of the block, by name (the core's argument order is the table's). */
-#define PAR(g, name) (&(g)->par[GGAIDED_VR_##name - GGAIDED_FIRST_PARAMETER])
+/* The model's part of an instance; an FMU state's is the aided navigator (zeros
+ * before initialization). */
+typedef struct {
+    int out_stale;              /* initialization mode: outputs to recompute */
+    gga_state nav;              /* the aided navigator, valid from the end of initialization on */
+} core;
+#define CORE(g) ((core *)(g)->core)
+#define NAV_OF(s) ((gga_state *)(s)->core)
 
-/* ------------------------------------------------------------------ helpers */
+/* ------------------------------------------------------------- parameters */
 
-void gg_format_double(double v, char *buf, size_t n)
-{
-    int digits;
-    if (n == 0)
-        return;
-    if (isnan(v) || isinf(v)) {
-        snprintf(buf, n, "%s", isnan(v) ? "nan" : v > 0 ? "inf" : "-inf");
-        return;
-    }
-    for (digits = 1; digits <= 17; digits++) {   /* shortest round trip, as Python's repr */
-        snprintf(buf, n, "%.*g", digits, v);
-        if (strtod(buf, NULL) == v)
-            break;
-    }
-}
-
-const char *gg_mode_name(int mode)
-{
-    switch (mode) {
-    case GG_INSTANTIATED: return "instantiated";
-    case GG_INITIALISING: return "initialising";
-    case GG_STEPPING: return "initialised";
-    case GG_TERMINATED: return "terminated";
-    case GG_FAILED: return "failed";
-    default: return "unknown";
-    }
-}
-
-static int category_of(gg_status status)
-{
-    switch (status) {
-    case GG_WARNING: return GGAIDED_LOG_STATUSWARNING;
-    case GG_DISCARD: return GGAIDED_LOG_STATUSDISCARD;
-    case GG_ERROR:
-    case GG_FATAL: return GGAIDED_LOG_STATUSERROR;
-    default: return GGAIDED_LOG_ALL;
-    }
-}
-
-void gg_log(const gg_instance *g, gg_status status, const char *format, ...)
-{
-    char message[MESSAGE_SIZE];
-    int prefix, category = category_of(status);
-    va_list args;
-    if (!g || !g->host.log)
-        return;
-    if (!(g->log_mask & (1u << category)) && !(g->log_mask & (1u << GGAIDED_LOG_ALL)))
-        return;
-    prefix = snprintf(message, sizeof message, "%s: ", GGAIDED_MODEL_IDENTIFIER);
-    va_start(args, format);
-    vsnprintf(message + prefix, sizeof message - (size_t)prefix, format, args);
-    va_end(args);
-    g->host.log(g, status, ggaided_log_category[category], message);
-}
-
-int gg_allowed(gg_instance *g, const char *fn, int mask)
-{
-    if (!g)
-        return 0;
-    if (g->mode & mask)
-        return 1;
-    gg_log(g, GG_ERROR, "%s: not allowed in state %s", fn, gg_mode_name(g->mode));
-    return 0;
-}
-
-void gg_settings(const double par[GGAIDED_NPARAMETERS], gga_settings *set)
+/* The core's settings from the parameter block. */
+static void settings(const double par[GGAIDED_NPARAMETERS], gga_settings *set)
 {
     const double *p = &par[GGAIDED_VR_filter_interval - GGAIDED_FIRST_PARAMETER];
     set->interval = p[0]; set->sig0_r = p[1]; set->sig0_v = p[2]; set->sig0_g = p[3];
@@ -102,36 +57,11 @@ void gg_settings(const double par[GGAIDED_NPARAMETERS], gga_settings *set)
     set->gnss_sigma_v = p[11]; set->st_sigma = p[12];
 }
 
-/* The aided navigator from the parameters (aidingslave.aided_navigator): 0, or
- * nonzero and why. Non-finite parameters are named as the FMU names them. */
-static int build(const gg_instance *g, gga_state *nav, char *why, size_t n)
-{
-    char v[32];
-    gga_settings set;
-    size_t pos = 0;
-    int i;
-    for (i = 0; i < GGAIDED_NPARAMETERS; i++) {
-        if (!isfinite(g->par[i]) && pos < n) {
-            gg_format_double(g->par[i], v, sizeof v);
-            pos += (size_t)snprintf(why + pos, n - pos, "%s%s = %s", pos ? ", "
-                                    : "parameters not finite: ",
-                                    ggaided_scalar_name[GGAIDED_FIRST_PARAMETER + i], v);
-        }
-    }
-    if (pos)
-        return 1;
-    if (gg_parameter_problem(g->par, why, n) != 0)
-        return 1;
-    gg_settings(g->par, &set);
-    return gga_init(nav, g->par, &set, why, n);
-}
-
 /* The ranges outside which no step can be finite (native/README.md, docs/fmu_state.md;
  * the same as ggins.fmi.navslave.PARAMETER_RANGES): each a scalar or the norm of a
  * vector, [lo, hi]. Inside them every product the step forms (omega_e r0, |v0|^2, ...)
  * stays far from overflow. */
-static const struct { const char *name; int vr, size; double lo, hi; const char *unit; }
-RANGES[] = {
+static const gg_range RANGES[] = {
     {"L", GGAIDED_VR_L, 1, 1e-6, 1e3, "m"},
     {"omega_e", GGAIDED_VR_omega_e, 1, 0.0, 1e-3, "rad/s"},
     {"r0", GGAIDED_VR_r0_x, 3, 6.0e6, 5e7, "m"},
@@ -139,7 +69,7 @@ RANGES[] = {
     {"g0", GGAIDED_VR_g0_x, 3, 0.0, 1e3, "m/s2"},
     {"w0", GGAIDED_VR_w0_x, 3, 0.0, 1e3, "rad/s"},
     /* The filter's: its initial sigmas inside the bounds of a reachable covariance
-     * (ggaided_fmustate.c, fmu_src/ggaided_slave.py _SIGMA_BOUNDS), the instrument's
+     * (read_filter below, fmu_src/ggaided_slave.py _SIGMA_BOUNDS), the instrument's
      * noise far below a g. */
     {"filter_interval", GGAIDED_VR_filter_interval, 1, 1e-6, 1e4, "s"},
     {"sig0_r", GGAIDED_VR_sig0_r, 1, 1e-30, 5e7, "m"},
@@ -161,28 +91,17 @@ SIGMAS[] = {
     {"st_sigma", GGAIDED_VR_st_sigma, 1e-12, 10.0, "rad"},
 };
 
-int gg_parameter_problem(const double par[GGAIDED_NPARAMETERS], char *why, size_t n)
+/* 0 if the parameters can give a finite step (the ranges of native/README.md,
+ * GGNavigator's and the filter's), else nonzero and a message naming the parameter in
+ * why[0..n). */
+static int parameter_problem(const double par[GGAIDED_NPARAMETERS], char *why, size_t n)
 {
     char v[32], lo[32], hi[32];
     size_t r;
-    int i;
-    for (r = 0; r < sizeof RANGES / sizeof RANGES[0]; r++) {
-        const double *x = &par[RANGES[r].vr - GGAIDED_FIRST_PARAMETER];
-        double m = 0.0;
-        for (i = 0; i < RANGES[r].size; i++)
-            m = RANGES[r].size == 1 ? fabs(x[0]) : hypot(m, x[i]);
-        if (m >= RANGES[r].lo && m <= RANGES[r].hi)
-            continue;
-        gg_format_double(m, v, sizeof v);
-        gg_format_double(RANGES[r].lo, lo, sizeof lo);
-        gg_format_double(RANGES[r].hi, hi, sizeof hi);
-        snprintf(why, n, "parameter %s%s%s = %s %s is outside [%s, %s] %s: no step could be "
-                 "finite", RANGES[r].size == 1 ? "" : "|", RANGES[r].name,
-                 RANGES[r].size == 1 ? "" : "|", v, RANGES[r].unit, lo, hi, RANGES[r].unit);
+    if (gg_range_problem(RANGES, sizeof RANGES / sizeof RANGES[0], par, why, n) != 0)
         return 1;
-    }
     for (r = 0; r < sizeof SIGMAS / sizeof SIGMAS[0]; r++) {
-        const double x = par[SIGMAS[r].vr - GGAIDED_FIRST_PARAMETER];
+        const double x = par[SIGMAS[r].vr];
         if (x == 0.0 || (x >= SIGMAS[r].lo && x <= SIGMAS[r].hi))
             continue;
         gg_format_double(x, v, sizeof v);
@@ -195,7 +114,22 @@ int gg_parameter_problem(const double par[GGAIDED_NPARAMETERS], char *why, size_
     return 0;
 }
 
-int gg_outputs_of(const gga_state *nav, double out[GGAIDED_NOUTPUTS], char *why, size_t n)
+/* The aided navigator from the parameters (aidingslave.aided_navigator): 0, or
+ * nonzero and why. Non-finite parameters are named as the FMU names them. */
+static int build(const gg_instance *g, const double par[], gga_state *nav, char *why, size_t n)
+{
+    gga_settings set;
+    if (gg_nonfinite_parameters(g, par, why, n))
+        return 1;
+    if (parameter_problem(par, why, n) != 0)
+        return 1;
+    settings(par, &set);
+    return gga_init(nav, par, &set, why, n);
+}
+
+/* The outputs of an aided navigator (GGAIDED_NOUTPUTS: gga_outputs, then P); 0 if any is
+ * not finite (then why names it). */
+static int outputs_of(const gga_state *nav, double out[GGAIDED_NOUTPUTS], char *why, size_t n)
 {
     size_t pos = 0;
     int i, ok = 1;
@@ -214,135 +148,35 @@ int gg_outputs_of(const gga_state *nav, double out[GGAIDED_NOUTPUTS], char *why,
     return ok;
 }
 
+
+/* -------------------------------------------------------------- lifecycle */
+
 static void defaults(gg_instance *g)
 {
-    int i;
-    memcpy(g->par, ggaided_start + GGAIDED_FIRST_PARAMETER, sizeof g->par);
-    memcpy(g->in, ggaided_start + GGAIDED_FIRST_INPUT, sizeof g->in);
-    memset(&g->nav, 0, sizeof g->nav);
-    for (i = 0; i < GGAIDED_NBOOLEANS; i++)
-        g->flags[i] = ggaided_boolean_start[i];
-    g->t0 = 0.0;
-    g->out_stale = 1;
-    g->mode = GG_INSTANTIATED;
+    memset(&CORE(g)->nav, 0, sizeof CORE(g)->nav);
+    CORE(g)->out_stale = 1;
 }
 
-/* --------------------------------------------------------------- lifecycle */
-
-gg_instance *gg_new(const char *name, const gg_host *host, int logging_on)
+static void changed(gg_instance *g, int parameters)
 {
-    gg_instance *g;
-    size_t len = strlen(name);
-    if (!host->alloc || !host->release)
-        return NULL;
-    g = host->alloc(1, sizeof *g);
-    if (!g)
-        return NULL;
-    g->name = host->alloc(len + 1, 1);
-    if (!g->name) {
-        host->release(g);
-        return NULL;
+    if (parameters)
+        CORE(g)->out_stale = 1;
+}
+
+static int initialise(gg_instance *g, char *why, size_t n)
+{
+    core *c = CORE(g);
+    if (build(g, g->par, &c->nav, why, n) != 0 || !outputs_of(&c->nav, g->out, why, n)) {
+        memset(&c->nav, 0, sizeof c->nav);
+        return 1;
     }
-    memcpy(g->name, name, len + 1);
-    g->tag = GG_INSTANCE_TAG;
-    g->host = *host;
-    /* Warnings, discards and errors are always logged; information on request. */
-    g->log_mask = (1u << GGAIDED_LOG_STATUSWARNING) | (1u << GGAIDED_LOG_STATUSDISCARD)
-                  | (1u << GGAIDED_LOG_STATUSERROR) | (logging_on ? 1u << GGAIDED_LOG_ALL : 0u);
-    defaults(g);
-    return g;
+    c->out_stale = 0;
+    return 0;
 }
 
-gg_instance *gg_instance_of(void *handle)
+static double elapsed(const gg_instance *g)
 {
-    gg_instance *g = handle;
-    return g && g->tag == GG_INSTANCE_TAG ? g : NULL;
-}
-
-void gg_free(gg_instance *g)
-{
-    void (*release)(void *);
-    if (!g)
-        return;
-    release = g->host.release;
-    gg_free_states(g);
-    g->tag = 0;
-    release(g->name);
-    release(g);
-}
-
-gg_status gg_set_logging(gg_instance *g, const char *fn, int on, size_t n,
-                         const char *const categories[])
-{
-    unsigned mask = 0;
-    size_t i;
-    int c;
-    if (!g)
-        return GG_ERROR;
-    if (n == 0) {
-        mask = (1u << GGAIDED_NLOG_CATEGORIES) - 1;
-    } else {
-        if (!categories)
-            return gg_unsupported(g, fn, "categories is NULL");
-        for (i = 0; i < n; i++) {
-            for (c = 0; c < GGAIDED_NLOG_CATEGORIES; c++)
-                if (categories[i] && strcmp(categories[i], ggaided_log_category[c]) == 0)
-                    break;
-            if (c == GGAIDED_NLOG_CATEGORIES) {
-                gg_log(g, GG_ERROR, "%s: unknown log category \"%s\"", fn,
-                       categories[i] ? categories[i] : "(null)");
-                return GG_ERROR;
-            }
-            mask |= 1u << c;
-        }
-    }
-    g->log_mask = on ? g->log_mask | mask : g->log_mask & ~mask;
-    return GG_OK;
-}
-
-gg_status gg_setup(gg_instance *g, const char *fn, double start_time)
-{
-    char t[32];
-    if (!gg_allowed(g, fn, GG_INSTANTIATED))
-        return GG_ERROR;
-    if (!isfinite(start_time)) {
-        gg_format_double(start_time, t, sizeof t);
-        gg_log(g, GG_ERROR, "%s: the start time %s s is not finite", fn, t);
-        return GG_ERROR;
-    }
-    g->t0 = start_time;
-    return GG_OK;
-}
-
-gg_status gg_enter_initialisation(gg_instance *g, const char *fn)
-{
-    if (!gg_allowed(g, fn, GG_INSTANTIATED))
-        return GG_ERROR;
-    g->mode = GG_INITIALISING;
-    return GG_OK;
-}
-
-gg_status gg_exit_initialisation(gg_instance *g, const char *fn)
-{
-    char why[MESSAGE_SIZE / 2];
-    if (!gg_allowed(g, fn, GG_INITIALISING))
-        return GG_ERROR;
-    if (build(g, &g->nav, why, sizeof why) != 0
-        || !gg_outputs_of(&g->nav, g->out, why, sizeof why)) {
-        gg_log(g, GG_ERROR, "%s: invalid parameters: %s; reset the instance, set valid "
-               "parameters and initialise again", fn, why);
-        memset(&g->nav, 0, sizeof g->nav);
-        g->mode = GG_FAILED;
-        return GG_ERROR;
-    }
-    g->out_stale = 0;
-    g->mode = GG_STEPPING;
-    return GG_OK;
-}
-
-double gg_time(const gg_instance *g)
-{
-    return g->t0 + ggnav_time(&g->nav.d.nav);
+    return ggnav_time(&((const core *)g->core)->nav.d.nav);
 }
 
 /* A refused measurement: a warning; the step goes on (AidedNavigator._refuse). */
@@ -351,14 +185,13 @@ static void refused(void *context, const char *message)
     gg_log(context, GG_WARNING, "%s", message);
 }
 
-gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
+static gg_status step(gg_instance *g, const char *fn, double t, double h)
 {
-    char why[MESSAGE_SIZE / 2], a[32], b[32];
+    char why[GG_MESSAGE_SIZE / 2], a[32], b[32];
     gga_sample z;
-    double expected, fixed;
+    gga_state *nav = &CORE(g)->nav;
+    double fixed;
     const double *aid = g->in + GGNAV_NREADINGS;   /* baro_h, gnss_r, gnss_v, st_q */
-    if (!gg_allowed(g, fn, GG_STEPPING))
-        return GG_ERROR;
     if (!(h > 0.0 && isfinite(h))) {
         gg_format_double(t, a, sizeof a);
         gg_format_double(h, b, sizeof b);
@@ -366,18 +199,11 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
                "step refused, state unchanged", fn, a, b);
         return GG_DISCARD;
     }
-    fixed = g->nav.d.nav.h;
+    fixed = nav->d.nav.h;
     if (fixed != 0.0 && h != fixed && fabs(h - fixed) <= 1e-9 * fixed)
         h = fixed;          /* rounding in the host's step arithmetic: the fixed step */
-    expected = gg_time(g);
-    if (!(fabs(t - expected) <= 0.25 * h)) {
-        gg_format_double(t, a, sizeof a);
-        gg_format_double(expected, b, sizeof b);
-        gg_log(g, GG_DISCARD, "%s(t=%s s): the navigator is at t = %s s; a step was skipped "
-               "or repeated without restoring the FMU state; step refused, state unchanged",
-               fn, a, b);
+    if (!gg_on_time(g, fn, t, h))
         return GG_DISCARD;
-    }
     z.baro_valid = g->flags[0];
     z.gnss_valid = g->flags[1];
     z.st_valid = g->flags[2];
@@ -385,100 +211,26 @@ gg_status gg_do_step(gg_instance *g, const char *fn, double t, double h)
     memcpy(z.gnss_r, aid + 1, sizeof z.gnss_r);
     memcpy(z.gnss_v, aid + 4, sizeof z.gnss_v);
     memcpy(z.st_q, aid + 7, sizeof z.st_q);
-    if (gga_step(&g->nav, g->in, h, &z, refused, g, why, sizeof why) != 0) {
+    if (gga_step(nav, g->in, h, &z, refused, g, why, sizeof why) != 0) {
         gg_format_double(t, a, sizeof a);    /* the core undid the step (its outputs too) */
         gg_log(g, GG_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, why);
         return GG_DISCARD;
     }
-    gg_outputs_of(&g->nav, g->out, NULL, 0);      /* finite: checked by the core */
+    outputs_of(nav, g->out, NULL, 0);       /* finite: checked by the core */
     return GG_OK;
-}
-
-gg_status gg_terminate(gg_instance *g, const char *fn)
-{
-    if (!gg_allowed(g, fn, GG_STEPPING | GG_FAILED))
-        return GG_ERROR;
-    g->mode = GG_TERMINATED;
-    return GG_OK;
-}
-
-gg_status gg_reset(gg_instance *g, const char *fn)
-{
-    if (!gg_allowed(g, fn, GG_ANY_STATE))
-        return GG_ERROR;
-    defaults(g);
-    return GG_OK;
-}
-
-gg_status gg_unsupported(gg_instance *g, const char *fn, const char *why)
-{
-    gg_log(g, GG_ERROR, "%s: %s", fn, why);
-    return GG_ERROR;
-}
-
-gg_status gg_no_such_type(gg_instance *g, const char *fn, const char *type, size_t nvr)
-{
-    if (nvr == 0)
-        return GG_OK;
-    gg_log(g, GG_ERROR, "%s: this FMU has no %s variables (%lu value references given)", fn,
-           type, (unsigned long)nvr);
-    return GG_ERROR;
-}
-
-/* ------------------------------------------------------------------ values */
-
-/* Scalars [*first, *first + *count) of value reference vr; 0 if there is none.
- * FMI 3.0's time (vr 0) is the scalar -1. */
-static int scalars_of(int fmi, unsigned vr, int *first, int *count)
-{
-    if (fmi == 2) {
-        if (vr >= GGAIDED_FIRST_BOOLEAN)
-            return 0;
-        *first = (int)vr;
-        *count = 1;
-        return 1;
-    }
-    if (vr >= GGAIDED3_NVARIABLES || (vr > 0 && ggaided3_first[vr] >= GGAIDED_FIRST_BOOLEAN))
-        return 0;
-    *first = ggaided3_first[vr];
-    *count = ggaided3_size[vr];
-    return 1;
-}
-
-/* Check value references and the number of values; 0 (logged) if they do not fit. */
-static int check_references(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
-                            size_t nvr, const void *values, size_t nvalues)
-{
-    size_t i, total = 0;
-    int first, count;
-    if (nvr > 0 && (!vr || !values)) {
-        gg_log(g, GG_ERROR, "%s: a NULL array for %lu value references", fn, (unsigned long)nvr);
-        return 0;
-    }
-    for (i = 0; i < nvr; i++) {
-        if (!scalars_of(fmi, vr[i], &first, &count)) {
-            gg_log(g, GG_ERROR, "%s: no Real variable with value reference %u", fn, vr[i]);
-            return 0;
-        }
-        total += (size_t)count;
-    }
-    if (total != nvalues) {
-        gg_log(g, GG_ERROR, "%s: the value references hold %lu values, %lu given", fn,
-               (unsigned long)total, (unsigned long)nvalues);
-        return 0;
-    }
-    return 1;
 }
 
 /* In initialization mode, outputs follow the parameters set so far. */
-static gg_status refresh_outputs(gg_instance *g, const char *fn)
+static gg_status outputs(gg_instance *g, const char *fn)
 {
-    char why[MESSAGE_SIZE / 2];
+    char why[GG_MESSAGE_SIZE / 2];
+    core *c = CORE(g);
     int i;
-    if (g->mode != GG_INITIALISING || !g->out_stale)
+    if (g->mode != GG_INITIALISING || !c->out_stale)
         return GG_OK;
-    g->out_stale = 0;
-    if (build(g, &g->nav, why, sizeof why) == 0 && gg_outputs_of(&g->nav, g->out, why, sizeof why))
+    c->out_stale = 0;
+    if (build(g, g->par, &c->nav, why, sizeof why) == 0
+        && outputs_of(&c->nav, g->out, why, sizeof why))
         return GG_OK;
     for (i = 0; i < GGAIDED_NOUTPUTS; i++)
         g->out[i] = NAN;
@@ -487,124 +239,270 @@ static gg_status refresh_outputs(gg_instance *g, const char *fn)
     return GG_WARNING;
 }
 
-gg_status gg_get_reals(gg_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       double values[], size_t nvalues)
+/* --------------------------------------------------------------- FMU state */
+
+/* The fields, in order (docs/fmu_state.md, "Native GGAidedNavigator"): GGNavigator's,
+ * then the filter's (AidedState) and the Boolean inputs. */
+enum { F_K = GG_NCOMMON_FIELDS, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT, F_U, F_P, F_E,
+       F_BIAS, F_F, F_B, F_STEPS, F_COUNTS, F_FLAGS, NFIELDS };
+static const ggfmu_field FIELDS[NFIELDS] = {
+    GG_COMMON_FIELDS, {"k", 'i'}, {"h", 'f'}, {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'},
+    {"start", 'f'}, {"report", 'f'}, {"u", 'f'}, {"P", 'f'}, {"e", 'f'}, {"bias", 'f'},
+    {"F", 'f'}, {"B", 'f'}, {"steps", 'i'}, {"counts", 'i'}, {"flags", 'i'}};
+
+static void save(const gg_instance *g, gg_snapshot *s)
 {
-    gg_status status = GG_OK;
-    size_t i, k = 0;
-    int first = 0, count = 0, j, s;
-    if (!gg_allowed(g, fn, GG_INITIALISING | GG_STEPPING | GG_TERMINATED | GG_FAILED))
-        return GG_ERROR;
-    if (!check_references(g, fn, fmi, vr, nvr, values, nvalues))
-        return GG_ERROR;
-    for (i = 0; i < nvr; i++) {
-        scalars_of(fmi, vr[i], &first, &count);
-        for (j = 0; j < count; j++) {
-            s = first + j;
-            if (s < 0)
-                values[k++] = gg_time(g);
-            else if (s < GGAIDED_FIRST_INPUT)
-                values[k++] = g->par[s - GGAIDED_FIRST_PARAMETER];
-            else if (s < GGAIDED_FIRST_OUTPUT)
-                values[k++] = g->in[s - GGAIDED_FIRST_INPUT];
-            else {
-                if (refresh_outputs(g, fn) != GG_OK)
-                    status = GG_WARNING;
-                values[k++] = g->out[s - GGAIDED_FIRST_OUTPUT];
-            }
-        }
-    }
-    return status;
+    *NAV_OF(s) = ((const core *)g->core)->nav;
 }
 
-gg_status gg_set_reals(gg_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       const double values[], size_t nvalues)
+static gg_status restore(gg_instance *g, const char *fn, const gg_snapshot *s)
 {
-    size_t i, k = 0;
-    int first = 0, count = 0, j, s;
-    if (!gg_allowed(g, fn, GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING))
-        return GG_ERROR;
-    if (!check_references(g, fn, fmi, vr, nvr, values, nvalues))
-        return GG_ERROR;
-    for (i = 0; i < nvr; i++) {     /* every reference is checked before any is written */
-        scalars_of(fmi, vr[i], &first, &count);
-        s = first < 0 ? -1 : first;
-        if (s >= GGAIDED_FIRST_INPUT && s < GGAIDED_FIRST_OUTPUT)
-            continue;                                   /* inputs: always */
-        if (s >= 0 && s < GGAIDED_FIRST_INPUT && g->mode != GG_STEPPING)
-            continue;                                   /* parameters: until initialised */
-        gg_log(g, GG_ERROR, "%s: %s %s cannot be set %s (nothing was set)", fn,
-               s < 0 ? "the independent variable" : s < GGAIDED_FIRST_INPUT ? "parameter"
-               : "output", s < 0 ? "time" : ggaided_scalar_name[s],
-               s >= 0 && s < GGAIDED_FIRST_INPUT ? "after initialization" : "by the host");
-        return GG_ERROR;
-    }
-    for (i = 0; i < nvr; i++) {
-        scalars_of(fmi, vr[i], &first, &count);
-        for (j = 0; j < count; j++, k++) {
-            s = first + j;
-            if (s < GGAIDED_FIRST_INPUT) {
-                g->par[s - GGAIDED_FIRST_PARAMETER] = values[k];
-                g->out_stale = 1;
-            } else {
-                g->in[s - GGAIDED_FIRST_INPUT] = values[k];
-            }
-        }
+    core *c = CORE(g);
+    (void)fn;
+    c->nav = *NAV_OF(s);
+    c->out_stale = 1;
+    if (s->mode & GG_RUNNING) {
+        outputs_of(&c->nav, g->out, NULL, 0);   /* finite: checked when the state was made */
+        c->out_stale = 0;
     }
     return GG_OK;
 }
 
-/* ---------------------------------------------------------------- Booleans */
-
-/* The flag of a Boolean value reference, or -1. */
-static int flag_of(int fmi, unsigned vr)
+static void write_fields(ggfmu_writer *w, const gg_snapshot *s)
 {
-    int s;
-    if (fmi == 2)
-        s = vr >= GGAIDED_FIRST_BOOLEAN && vr < GGAIDED_NSCALARS ? (int)vr : -1;
-    else
-        s = vr > 0 && vr < GGAIDED3_NVARIABLES ? ggaided3_first[vr] : -1;
-    return s >= GGAIDED_FIRST_BOOLEAN ? s - GGAIDED_FIRST_BOOLEAN : -1;
+    const ggnav_state *nav = &NAV_OF(s)->d.nav;
+    const gga_dynamic *d = &NAV_OF(s)->d;
+    const long long k = nav->k, steps[3] = {d->k_lin, d->k_P, d->every};
+    const long long flags[GGAIDED_NBOOLEANS] = {s->flags[0], s->flags[1], s->flags[2]};
+    const int multistep = k >= ORDER, running = (s->mode & GG_RUNNING) != 0;
+    ggfmu_put_field(w, F_K, 1, &k);
+    ggfmu_put_field(w, F_H, k >= 1, &nav->h);
+    ggfmu_put_field(w, F_X, multistep ? NS : 0, nav->x);
+    ggfmu_put_field(w, F_LO, multistep ? NS : 0, nav->lo);
+    ggfmu_put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
+    ggfmu_put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
+    ggfmu_put_field(w, F_REPORT, NS, nav->report);
+    ggfmu_put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
+    ggfmu_put_field(w, F_P, running ? NF * NF : 0, d->P);
+    ggfmu_put_field(w, F_E, running ? NF : 0, d->e);
+    ggfmu_put_field(w, F_BIAS, running ? NB : 0, d->bias);
+    ggfmu_put_field(w, F_F, k >= 1 ? N * N : 0, d->F);
+    ggfmu_put_field(w, F_B, k >= 1 ? N * NB : 0, d->B);
+    ggfmu_put_field(w, F_STEPS, running ? 3 : 0, steps);
+    ggfmu_put_field(w, F_COUNTS, running ? 2 * GGA_NMEAS : 0, d->counts);
+    ggfmu_put_field(w, F_FLAGS, GGAIDED_NBOOLEANS, flags);
 }
 
-static int check_flags(gg_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       const void *values)
+/* The Boolean inputs: three of 0 or 1. */
+static int read_flags(ggfmu_reader *r, uint32_t count, const unsigned char *data, int flags[])
 {
-    size_t i;
-    if (nvr > 0 && (!vr || !values)) {
-        gg_log(g, GG_ERROR, "%s: a NULL array for %lu value references", fn, (unsigned long)nvr);
-        return 0;
+    long long v[GGAIDED_NBOOLEANS];
+    int i;
+    if (count != GGAIDED_NBOOLEANS)
+        return ggfmu_fail(r, "%s", "the field \"flags\" must hold the 3 Boolean inputs");
+    memcpy(v, data, sizeof v);
+    for (i = 0; i < GGAIDED_NBOOLEANS; i++) {
+        if (v[i] != 0 && v[i] != 1)
+            return ggfmu_fail(r, "%s", "a Boolean input other than 0 and 1");
+        flags[i] = (int)v[i];
     }
-    for (i = 0; i < nvr; i++)
-        if (flag_of(fmi, vr[i]) < 0) {
-            gg_log(g, GG_ERROR, "%s: no Boolean variable with value reference %u", fn, vr[i]);
-            return 0;
-        }
     return 1;
 }
 
-gg_status gg_get_booleans(gg_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                          int values[])
+/* 1 if P is positive semi-definite to rounding: the Cholesky factorisation of
+ * P + 1e-9 max(diag P) I has positive pivots (the Python's test is the same margin on
+ * the smallest eigenvalue, fmu_src/ggaided_slave.py check_filter). */
+static int semidefinite(const double P[NF][NF])
 {
-    size_t i;
-    if (!gg_allowed(g, fn, GG_INITIALISING | GG_STEPPING | GG_TERMINATED | GG_FAILED))
-        return GG_ERROR;
-    if (!check_flags(g, fn, fmi, vr, nvr, values))
-        return GG_ERROR;
-    for (i = 0; i < nvr; i++)
-        values[i] = g->flags[flag_of(fmi, vr[i])];
-    return GG_OK;
+    double L[NF][NF], scale = 1e-300;
+    int i, j, k;
+    for (i = 0; i < NF; i++)
+        if (P[i][i] > scale)
+            scale = P[i][i];
+    for (j = 0; j < NF; j++) {
+        double d = P[j][j] + 1e-9 * scale;
+        for (k = 0; k < j; k++)
+            d -= L[j][k] * L[j][k];
+        if (!(d > 0.0))
+            return 0;
+        L[j][j] = sqrt(d);
+        for (i = j + 1; i < NF; i++) {
+            double v = P[i][j];
+            for (k = 0; k < j; k++)
+                v -= L[i][k] * L[j][k];
+            L[i][j] = v / L[j][j];
+        }
+    }
+    return 1;
 }
 
-gg_status gg_set_booleans(gg_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                          const int values[])
+/* The filter's part of a running state (AidedState), checked against everything a
+ * run can reach (fmu_src/ggaided_slave.py check_filter, and more): the covariance
+ * symmetric, positive semi-definite, its variances bounded and positive where the
+ * initial one's are; the estimate fed back; the biases inside any accelerometer's; the
+ * linearisation of the navigator's structure and bounded; the step counters those of
+ * the step and the filter interval; the counts those of the sensors used. */
+static int read_filter(ggfmu_reader *r, gga_state *a, const uint32_t count[],
+                       const unsigned char *const data[])
 {
-    size_t i;
-    if (!gg_allowed(g, fn, GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING))
-        return GG_ERROR;
-    if (!check_flags(g, fn, fmi, vr, nvr, values))
-        return GG_ERROR;
-    for (i = 0; i < nvr; i++)                 /* inputs: any nonzero value is true */
-        g->flags[flag_of(fmi, vr[i])] = values[i] != 0;
-    return GG_OK;
+    /* Bounds on the 1-sigma per block (dr, dv, dg, phi, dw, bf, then bs and ba as a
+     * reading bias over the baseline, bh), as the Python's _SIGMA_BOUNDS. */
+    static const double BOUND[6] = {5e7, 1e5, 1e3, 10.0, 1e3, 10.0};
+    const double L = a->d.nav.L, reading_bias = 10.0;
+    gga_dynamic *d = &a->d;
+    const long long k = d->nav.k;
+    long long steps[3], counts[2 * GGA_NMEAS], every = 0;
+    int i, j, m;
+    if (!ggfmu_get_doubles(r, F_P, count[F_P], data[F_P], &d->P[0][0], NF * NF, 1)
+        || !ggfmu_get_doubles(r, F_E, count[F_E], data[F_E], d->e, NF, 1)
+        || !ggfmu_get_doubles(r, F_BIAS, count[F_BIAS], data[F_BIAS], d->bias, NB, 1)
+        || !ggfmu_get_doubles(r, F_F, count[F_F], data[F_F], &d->F[0][0], k >= 1 ? N * N : 0, 1)
+        || !ggfmu_get_doubles(r, F_B, count[F_B], data[F_B], &d->B[0][0], k >= 1 ? N * NB : 0, 1))
+        return 0;
+    for (i = 0; i < NF; i++) {
+        const double bound = i < 18 ? BOUND[i / 3] : i < N ? reading_bias / L : 1e4;
+        for (j = 0; j < i; j++)
+            if (d->P[i][j] != d->P[j][i])
+                return ggfmu_fail(r, "%s", "the covariance P is not symmetric");
+        if (!(d->P[i][i] <= bound * bound))
+            return ggfmu_fail(r, "%s", "a variance of P above its bound (docs/fmu_state.md)");
+        if (a->P0[i][i] > 0.0 && !(d->P[i][i] > 0.0))
+            return ggfmu_fail(r, "%s", "a variance of P is zero (or negative) where the initial P "
+                        "is not");
+    }
+    if (!semidefinite((const double (*)[NF])d->P))
+        return ggfmu_fail(r, "%s", "the covariance P is not positive semi-definite");
+    for (i = 0; i < N; i++)
+        if (d->e[i] != 0.0)
+            return ggfmu_fail(r, "%s", "a filter estimate that the closed loop has not fed back");
+    if (!(fabs(d->e[N]) <= 1e4))
+        return ggfmu_fail(r, "%s", "a baro bias estimate above 1e4 m");
+    for (i = 0; i < NB; i++)
+        if (!(fabs(d->bias[i]) <= (i < 3 ? reading_bias : reading_bias / L)))
+            return ggfmu_fail(r, "%s", "a decoded-sample bias beyond any accelerometer's");
+    if (k >= 1) {
+        for (i = 0; i < N; i++)
+            for (j = 0; j < N; j++) {
+                const double want = i >= NN ? 0.0 : j >= NN ? d->B[i][j - NN] : d->F[i][j];
+                if (!(fabs(d->F[i][j]) <= 1e7) || d->F[i][j] != want)
+                    return ggfmu_fail(r, "%s", "a linearisation F that is not of the navigator's "
+                                "error model (its bias rows and columns) or out of bounds");
+            }
+        for (i = 0; i < N; i++)
+            for (j = 0; j < NB; j++)
+                if (!(fabs(d->B[i][j]) <= 1e7) || (i >= NN && d->B[i][j] != 0.0))
+                    return ggfmu_fail(r, "%s", "a noise matrix B that is not of the navigator's "
+                                "error model or out of bounds");
+    }
+    if (count[F_STEPS] != 3 || count[F_COUNTS] != 2 * GGA_NMEAS)
+        return ggfmu_fail(r, "%s", "the filter's step counters or measurement counts are missing");
+    memcpy(steps, data[F_STEPS], sizeof steps);
+    memcpy(counts, data[F_COUNTS], sizeof counts);
+    if (k >= 1) {                      /* gga_step's filter interval in steps */
+        const double e = nearbyint(a->set.interval / d->nav.h);
+        every = e >= 1.0 ? (e < 1e15 ? (long long)e : 1000000000000000LL) : 1;
+    }
+    if (k == 0 ? (steps[0] || steps[1] || steps[2])
+               : !(steps[2] == every && steps[0] >= 0 && steps[0] <= k - 1
+                   && k - steps[0] <= every && steps[1] >= steps[0] && steps[1] <= k))
+        return ggfmu_fail(r, "%s", "the filter's step counters are not those of its step and "
+                    "filter interval");
+    for (m = 0; m < GGA_NMEAS; m++)
+        for (i = 0; i < 2; i++)
+            if (counts[2 * m + i] < 0 || counts[2 * m + i] > k || (!a->used[m] && counts[2 * m + i]))
+                return ggfmu_fail(r, "%s", "measurement counts out of range, or of a sensor not used");
+    d->k_lin = steps[0];
+    d->k_P = steps[1];
+    d->every = steps[2];
+    memcpy(d->counts, counts, sizeof counts);
+    d->has_lin = k >= 1;
+    d->has_offset = 0;                 /* the reading offset follows from the bias */
+    for (i = 0; i < NB; i++)
+        d->has_offset = d->has_offset || d->bias[i] != 0.0;
+    if (d->has_offset) {
+        double off[GGNAV_NREADINGS];
+        gga_matmul(GGNAV_NREADINGS, NB, 1, &a->Dplus[0][0], 0, d->bias, 0, off);
+        for (i = 0; i < GGNAV_NREADINGS; i++)
+            d->offset[i] = -off[i];
+    }
+    a->cache_n = 0;
+    return 1;
 }
+
+static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const uint32_t count[],
+                       const unsigned char *const data[])
+{
+    gga_state *a = NAV_OF(s);
+    ggnav_state *nav = &a->d.nav;
+    char why[256];
+    long long k;
+    int f, multistep;
+    const int running = (s->mode & GG_RUNNING) != 0;
+    (void)g;
+    if (count[F_K] != 1)
+        return ggfmu_fail(r, "%s", "the field \"k\" must hold one value");
+    memcpy(&k, data[F_K], 8);
+    if (k < 0 || (!running && k != 0) || k > (1LL << 53))
+        return ggfmu_fail(r, "%s", "the sample count k is out of range for the mode");
+    multistep = k >= ORDER;
+    memset(a, 0, sizeof *a);
+    if (running) {
+        gga_settings set;
+        if (parameter_problem(s->par, why, sizeof why) != 0)
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
+        settings(s->par, &set);
+        if (gga_init(a, s->par, &set, why, sizeof why) != 0)
+            return ggfmu_fail(r, "its parameters are invalid: %s", why);
+    }
+    nav->k = k;
+    if (!ggfmu_get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
+        || !ggfmu_get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
+                              multistep ? ORDER * NS : 0, 1)
+        || !ggfmu_get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
+                              multistep ? 0 : (uint32_t)(k * ND), 1)
+        || !ggfmu_get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
+        || !ggfmu_get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
+        return 0;
+    if (k >= 1 && !(nav->h > 0.0))
+        return ggfmu_fail(r, "%s", "the step h must be positive");
+    if (!read_flags(r, count[F_FLAGS], data[F_FLAGS], s->flags))
+        return 0;
+    if (running) {
+        double out[GGAIDED_NOUTPUTS];
+        if (!ggnav_consistent(nav))
+            return ggfmu_fail(r, "%s", "its report is not what its own samples, committed state "
+                              "and history give");
+        if (!isfinite(s->t0 + ggnav_time(nav)))
+            return ggfmu_fail(r, "%s", "its time is not finite");
+        if (!read_filter(r, a, count, data))
+            return 0;
+        if (!outputs_of(a, out, why, sizeof why))
+            return ggfmu_fail(r, "its outputs are not finite (%s)", why);
+    } else {
+        uint32_t i;
+        for (i = 0; i < NS; i++)              /* before initialization there is no navigator */
+            if (nav->report[i] != 0.0)
+                return ggfmu_fail(r, "%s", "a navigator report in a state before initialization");
+        for (f = F_P; f <= F_COUNTS; f++)
+            if (count[f] != 0)
+                return ggfmu_fail(r, "a filter field (\"%s\") in a state before initialization",
+                                  FIELDS[f].name);
+        memset(a, 0, sizeof *a);
+    }
+    return 1;
+}
+
+/* ------------------------------------------------------------------ model */
+
+const gg_model ggfmu_this_model = {
+    GGAIDED_MODEL_IDENTIFIER, GGAIDED_TOKEN, GGAIDED_BUILD_ID, "navigator",
+    GGAIDED_NPARAMETERS, GGAIDED_NINPUTS, GGAIDED_NOUTPUTS, GGAIDED_NBOOLEANS,
+    GGAIDED3_NVARIABLES, ggaided_scalar_name, ggaided_start, ggaided_boolean_start,
+    ggaided3_first, ggaided3_size, ggaided_log_category,
+    sizeof(core), sizeof(gga_state), FIELDS, NFIELDS,
+    defaults, changed, initialise, elapsed, step, outputs,
+    NULL, NULL, NULL, NULL,
+    save, restore, write_fields, read_fields,
+};

@@ -1,22 +1,33 @@
-/* The GGSensor FMU's lifecycle and values around the sensor core, shared by the FMI
- * 2.0 and FMI 3.0 wrappers (see ggsensor_fmu.h). It mirrors fmu_src/ggsensor_slave.py
- * and the lifecycle of ggins/fmi/slave.py where FMI allows, and does what pythonfmu
- * cannot: invalid parameters make exitInitializationMode return an error.
+/* GGSensor in the native FMU layer (ggfmu.h): the sensor core (ggsensor_core.h) and
+ * what only it knows. It mirrors fmu_src/ggsensor_slave.py and the lifecycle of
+ * ggins/fmi/slave.py where FMI allows.
  *
  * Feedthrough: the outputs are a pure function of the inputs set now, the parameters
  * and the current sample k (t = t0 + k dt), computed when read. Unusable inputs (a
  * non-finite value, a quaternion not unit to 1e-6, a position below min_height) give
- * NaN outputs with an error-level log line naming the input, and the next doStep is
- * discarded with the same message, the sensor's time unchanged.
+ * NaN outputs with a log line naming the input, and the next doStep is discarded with
+ * the same message, the sensor's time unchanged.
+ *
+ * Its non-Real parameters, the Integer (FMI 3.0: Int64) `seed` and the String `earth`,
+ * follow the Real variables (ggins.fmi.variables.SENSOR ends with them): FMI 2.0 value
+ * references after the scalars, FMI 3.0 after the variables.
+ *
+ * Its FMU state (docs/fmu_state.md, "The native GGSensor FMUs") holds, besides the
+ * common fields, seed, earth and the sample index k, never the outputs: they are
+ * recomputed from the restored inputs when next read. A blob's parameters, seed and
+ * earth must build a sensor in the modes that have one.
  */
-#include "ggsensor_fmu.h"
+#include "ggfmu.h"
+#include "ggsensor_build.h"
+#include "ggsensor_core.h"
+#include "ggsensor_variables.h"
 
 #include <math.h>
-#include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
+GG_CHECK_INTERFACE(GGSENSOR);
 /* The generated interface and the core agree on the sizes and the order. */
 typedef char gs_parameters_are_the_core_s[GGSENSOR_NPARAMETERS == GGS_NPARAMETERS ? 1 : -1];
 typedef char gs_inputs_are_the_kinematics[GGSENSOR_NINPUTS == GGS_NKINEMATIC ? 1 : -1];
@@ -25,80 +36,39 @@ typedef char gs_outputs_are_readings_and_g[GGSENSOR_NOUTPUTS == GGS_NREADINGS + 
 typedef char gs_dt_is_first[(int)GGSENSOR_VR_dt == (int)GGS_DT ? 1 : -1];
 typedef char gs_baseline_error_is_last[(int)GGSENSOR_VR_baseline_error == (int)GGS_BASELINE_ERROR
                                        ? 1 : -1];
+typedef char gs_no_booleans[GGSENSOR_NSCALARS == GGSENSOR_FIRST_OUTPUT + GGSENSOR_NOUTPUTS
+                            ? 1 : -1];
 
-#define MESSAGE_SIZE 1024
+#define VR_SEED GGSENSOR_NSCALARS
+#define VR_EARTH (GGSENSOR_NSCALARS + 1)
+#define VR3_SEED GGSENSOR3_NVARIABLES
+#define VR3_EARTH (GGSENSOR3_NVARIABLES + 1)
+#define EARTH_SIZE 65              /* the earth parameter: up to 64 bytes */
 static const char *const EARTHS[] = {"PointMass", "ZonalEarth"};   /* GGS_POINT_MASS, ... */
 
-/* ------------------------------------------------------------------ helpers */
+/* What an FMU state holds besides the common fields (the sensor is rebuilt from it). */
+typedef struct {
+    int64_t seed;
+    char earth[EARTH_SIZE];
+    int64_t k;                  /* the current sample */
+} values;
 
-const char *gs_mode_name(int mode)
-{
-    switch (mode) {
-    case GS_INSTANTIATED: return "instantiated";
-    case GS_INITIALISING: return "initialising";
-    case GS_STEPPING: return "initialised";
-    case GS_TERMINATED: return "terminated";
-    case GS_FAILED: return "failed";
-    default: return "unknown";
-    }
-}
+/* The model's part of an instance. */
+typedef struct {
+    values v;
+    int dirty;                  /* inputs, parameters or time changed since out */
+    char bad[512];              /* why the inputs set now are unusable; "" if they are not */
+    int built;                  /* sensor is valid (from the end of initialization on) */
+    ggs_sensor sensor;
+} core;
+#define CORE(g) ((core *)(g)->core)
+#define VALUES_OF(s) ((values *)(s)->core)
 
-static int category_of(gs_status status)
+/* sensor.build of parameters par and values v: the earth name stripped of spaces, as
+ * the slave does. 0, or nonzero and why. */
+static int build(const double par[], const values *v, ggs_sensor *s, char *why, size_t n)
 {
-    switch (status) {
-    case GS_WARNING: return GGSENSOR_LOG_STATUSWARNING;
-    case GS_DISCARD: return GGSENSOR_LOG_STATUSDISCARD;
-    case GS_ERROR:
-    case GS_FATAL: return GGSENSOR_LOG_STATUSERROR;
-    default: return GGSENSOR_LOG_ALL;
-    }
-}
-
-void gs_log(const gs_instance *g, gs_status status, const char *format, ...)
-{
-    char message[MESSAGE_SIZE];
-    int prefix, category = category_of(status);
-    va_list args;
-    if (!g || !g->host.log)
-        return;
-    if (!(g->log_mask & (1u << category)) && !(g->log_mask & (1u << GGSENSOR_LOG_ALL)))
-        return;
-    prefix = snprintf(message, sizeof message, "%s: ", GGSENSOR_MODEL_IDENTIFIER);
-    va_start(args, format);
-    vsnprintf(message + prefix, sizeof message - (size_t)prefix, format, args);
-    va_end(args);
-    g->host.log(g, status, ggsensor_log_category[category], message);
-}
-
-int gs_allowed(gs_instance *g, const char *fn, int mask)
-{
-    if (!g)
-        return 0;
-    if (g->v.mode & mask)
-        return 1;
-    gs_log(g, GS_ERROR, "%s: not allowed in state %s", fn, gs_mode_name(g->v.mode));
-    return 0;
-}
-
-gs_status gs_unsupported(gs_instance *g, const char *fn, const char *why)
-{
-    gs_log(g, GS_ERROR, "%s: %s", fn, why);
-    return GS_ERROR;
-}
-
-gs_status gs_no_such_type(gs_instance *g, const char *fn, const char *type, size_t nvr)
-{
-    if (nvr == 0)
-        return GS_OK;
-    gs_log(g, GS_ERROR, "%s: this FMU has no %s variables (%lu value references given)", fn,
-           type, (unsigned long)nvr);
-    return GS_ERROR;
-}
-
-/* sensor.build of the values: the earth name stripped of spaces, as the slave does. */
-int gs_build(const gs_values *v, ggs_sensor *s, char *why, size_t n)
-{
-    char earth[GS_EARTH_SIZE];
+    char earth[EARTH_SIZE];
     size_t a = 0, b = strlen(v->earth);
     int e;
     while (a < b && (v->earth[a] == ' ' || v->earth[a] == '\t' || v->earth[a] == '\n'))
@@ -119,424 +89,350 @@ int gs_build(const gs_values *v, ggs_sensor *s, char *why, size_t n)
         snprintf(why, n, "parameter seed = %lld: expected an integer >= 0", (long long)v->seed);
         return 1;
     }
-    return ggs_build(s, v->par, e, (uint64_t)v->seed, GGS_INSTANT, why, n);
+    return ggs_build(s, par, e, (uint64_t)v->seed, GGS_INSTANT, why, n);
 }
 
-static void defaults(gs_instance *g)
+/* -------------------------------------------------------------- lifecycle */
+
+static void defaults(gg_instance *g)
 {
-    memcpy(g->v.par, ggsensor_start + GGSENSOR_FIRST_PARAMETER, sizeof g->v.par);
-    memcpy(g->v.in, ggsensor_start + GGSENSOR_FIRST_INPUT, sizeof g->v.in);
-    g->v.seed = 0;
-    snprintf(g->v.earth, sizeof g->v.earth, "%s", EARTHS[GGS_ZONAL_EARTH]);
-    g->v.t0 = 0.0;
-    g->v.k = 0;
-    g->v.mode = GS_INSTANTIATED;
-    g->built = 0;
-    g->dirty = 1;
-    g->bad[0] = '\0';
+    core *c = CORE(g);
+    c->v.seed = 0;
+    snprintf(c->v.earth, sizeof c->v.earth, "%s", EARTHS[GGS_ZONAL_EARTH]);
+    c->v.k = 0;
+    c->built = 0;
+    c->dirty = 1;
+    c->bad[0] = '\0';
 }
 
-/* --------------------------------------------------------------- lifecycle */
-
-gs_instance *gs_new(const char *name, const gs_host *host, int logging_on)
+static void changed(gg_instance *g, int parameters)
 {
-    gs_instance *g;
-    size_t len = strlen(name);
-    if (!host->alloc || !host->release)
-        return NULL;
-    g = host->alloc(1, sizeof *g);
-    if (!g)
-        return NULL;
-    g->name = host->alloc(len + 1, 1);
-    if (!g->name) {
-        host->release(g);
-        return NULL;
+    (void)parameters;
+    CORE(g)->dirty = 1;
+}
+
+static int initialise(gg_instance *g, char *why, size_t n)
+{
+    core *c = CORE(g);
+    if (build(g->par, &c->v, &c->sensor, why, n) != 0) {
+        c->built = 0;
+        return 1;
     }
-    memcpy(g->name, name, len + 1);
-    g->tag = GS_INSTANCE_TAG;
-    g->host = *host;
-    g->log_mask = (1u << GGSENSOR_LOG_STATUSWARNING) | (1u << GGSENSOR_LOG_STATUSDISCARD)
-                  | (1u << GGSENSOR_LOG_STATUSERROR) | (logging_on ? 1u << GGSENSOR_LOG_ALL : 0u);
-    defaults(g);
-    return g;
+    c->built = 1;
+    c->v.k = 0;
+    c->dirty = 1;
+    return 0;
 }
 
-gs_instance *gs_instance_of(void *handle)
+static double elapsed(const gg_instance *g)
 {
-    gs_instance *g = handle;
-    return g && g->tag == GS_INSTANCE_TAG ? g : NULL;
+    const core *c = g->core;
+    return c->built ? (double)c->v.k * c->sensor.dt : 0.0;
 }
 
-void gs_free(gs_instance *g)
-{
-    void (*release)(void *);
-    if (!g)
-        return;
-    release = g->host.release;
-    gs_free_states(g);
-    g->tag = 0;
-    release(g->name);
-    release(g);
-}
-
-gs_status gs_set_logging(gs_instance *g, const char *fn, int on, size_t n,
-                         const char *const categories[])
-{
-    unsigned mask = 0;
-    size_t i;
-    int c;
-    if (!g)
-        return GS_ERROR;
-    if (n == 0) {
-        mask = (1u << GGSENSOR_NLOG_CATEGORIES) - 1;
-    } else {
-        if (!categories)
-            return gs_unsupported(g, fn, "categories is NULL");
-        for (i = 0; i < n; i++) {
-            for (c = 0; c < GGSENSOR_NLOG_CATEGORIES; c++)
-                if (categories[i] && strcmp(categories[i], ggsensor_log_category[c]) == 0)
-                    break;
-            if (c == GGSENSOR_NLOG_CATEGORIES) {
-                gs_log(g, GS_ERROR, "%s: unknown log category \"%s\"", fn,
-                       categories[i] ? categories[i] : "(null)");
-                return GS_ERROR;
-            }
-            mask |= 1u << c;
-        }
-    }
-    g->log_mask = on ? g->log_mask | mask : g->log_mask & ~mask;
-    return GS_OK;
-}
-
-gs_status gs_setup(gs_instance *g, const char *fn, double start_time)
-{
-    char t[32];
-    if (!gs_allowed(g, fn, GS_INSTANTIATED))
-        return GS_ERROR;
-    if (!isfinite(start_time)) {
-        ggs_format_double(start_time, t, sizeof t);
-        gs_log(g, GS_ERROR, "%s: the start time %s s is not finite", fn, t);
-        return GS_ERROR;
-    }
-    g->v.t0 = start_time;
-    return GS_OK;
-}
-
-gs_status gs_enter_initialisation(gs_instance *g, const char *fn)
-{
-    if (!gs_allowed(g, fn, GS_INSTANTIATED))
-        return GS_ERROR;
-    g->v.mode = GS_INITIALISING;
-    g->dirty = 1;
-    return GS_OK;
-}
-
-gs_status gs_exit_initialisation(gs_instance *g, const char *fn)
-{
-    char why[MESSAGE_SIZE / 2];
-    if (!gs_allowed(g, fn, GS_INITIALISING))
-        return GS_ERROR;
-    if (gs_build(&g->v, &g->sensor, why, sizeof why) != 0) {
-        gs_log(g, GS_ERROR, "%s: invalid parameters: %s; reset the instance, set valid "
-               "parameters and initialise again", fn, why);
-        g->v.mode = GS_FAILED;
-        g->built = 0;
-        return GS_ERROR;
-    }
-    g->built = 1;
-    g->v.k = 0;
-    g->v.mode = GS_STEPPING;
-    g->dirty = 1;
-    return GS_OK;
-}
-
-double gs_time(const gs_instance *g)
-{
-    return g->built ? g->v.t0 + (double)g->v.k * g->sensor.dt : g->v.t0;
-}
-
-/* Outputs <- the readings of the inputs set now at the current sample, or g->bad <-
- * why they are unusable (GGSensor._evaluate). In initialization mode, of a sensor
- * built from the parameters set so far. */
-static void evaluate(gs_instance *g)
+/* Outputs <- the readings of the inputs set now at the current sample, or bad <- why
+ * they are unusable (GGSensor._evaluate). In initialization mode, of a sensor built
+ * from the parameters set so far. */
+static void evaluate(gg_instance *g)
 {
     char why[400];
     double r[GGS_NREADINGS], gr[GGS_NGRAVITY];
-    ggs_sensor *s = &g->sensor;
-    g->dirty = 0;
-    if (!g->built) {
-        if (gs_build(&g->v, s, why, sizeof why) != 0) {
-            snprintf(g->bad, sizeof g->bad, "invalid parameters: %s", why);
+    core *c = CORE(g);
+    ggs_sensor *s = &c->sensor;
+    c->dirty = 0;
+    if (!c->built) {
+        if (build(g->par, &c->v, s, why, sizeof why) != 0) {
+            snprintf(c->bad, sizeof c->bad, "invalid parameters: %s", why);
             return;
         }
-        g->built = g->v.mode != GS_INITIALISING;   /* not kept: parameters may change */
+        c->built = g->mode != GG_INITIALISING;   /* not kept: parameters may change */
     }
-    if (ggs_sample(s, g->v.t0 + (double)g->v.k * s->dt, g->v.in, NULL, r, gr, why,
+    if (ggs_sample(s, g->t0 + (double)c->v.k * s->dt, g->in, NULL, r, gr, why,
                    sizeof why) != 0) {
-        snprintf(g->bad, sizeof g->bad, "%s", why);
+        snprintf(c->bad, sizeof c->bad, "%s", why);
         return;
     }
-    g->bad[0] = '\0';
+    c->bad[0] = '\0';
     memcpy(g->out, r, sizeof r);
     memcpy(g->out + GGS_NREADINGS, gr, sizeof gr);
 }
 
-gs_status gs_do_step(gs_instance *g, const char *fn, double t, double h)
+static gg_status step(gg_instance *g, const char *fn, double t, double h)
 {
-    char a[32], b[32], c[32];
-    double dt, expected;
-    if (!gs_allowed(g, fn, GS_STEPPING))
-        return GS_ERROR;
-    dt = g->sensor.dt;
+    char a[32], b[32], d[32];
+    core *c = CORE(g);
+    const double dt = c->sensor.dt;
+    double expected;
     ggs_format_double(t, a, sizeof a);
     if (!(fabs(h - dt) <= 1e-9 * dt)) {
         ggs_format_double(h, b, sizeof b);
-        ggs_format_double(dt, c, sizeof c);
-        gs_log(g, GS_DISCARD, "%s(t=%s s): communication step %s s differs from the "
+        ggs_format_double(dt, d, sizeof d);
+        gg_log(g, GG_DISCARD, "%s(t=%s s): communication step %s s differs from the "
                "instrument sample interval dt = %s s (set parameter dt); step refused, "
-               "state unchanged", fn, a, b, c);
-        return GS_DISCARD;
+               "state unchanged", fn, a, b, d);
+        return GG_DISCARD;
     }
-    expected = gs_time(g);
+    expected = gg_time(g);
     if (!(fabs(t - expected) <= 0.25 * dt)) {
         ggs_format_double(expected, b, sizeof b);
-        gs_log(g, GS_DISCARD, "%s(t=%s s): the sensor is at t = %s s; a step was skipped or "
+        gg_log(g, GG_DISCARD, "%s(t=%s s): the sensor is at t = %s s; a step was skipped or "
                "repeated without restoring the FMU state; step refused, state unchanged",
                fn, a, b);
-        return GS_DISCARD;
+        return GG_DISCARD;
     }
-    if (g->dirty)
+    if (c->dirty)
         evaluate(g);
-    if (g->bad[0]) {
-        gs_log(g, GS_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, g->bad);
-        return GS_DISCARD;
+    if (c->bad[0]) {
+        gg_log(g, GG_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, c->bad);
+        return GG_DISCARD;
     }
-    if (!((double)(g->v.k + 1) < 9007199254740992.0))
-        return gs_unsupported(g, fn, "the sample index would pass 2**53");
-    g->v.k++;
-    g->dirty = 1;    /* the next read gives the next sample, of the inputs set then */
-    return GS_OK;
+    if (!((double)(c->v.k + 1) < 9007199254740992.0))
+        return gg_unsupported(g, fn, "the sample index would pass 2**53");
+    c->v.k++;
+    c->dirty = 1;    /* the next read gives the next sample, of the inputs set then */
+    return GG_OK;
 }
 
-gs_status gs_terminate(gs_instance *g, const char *fn)
+/* NaN, not the last good readings, when the inputs are unusable: a consumer that
+ * checks its inputs refuses its own step too (Warning: a master may set good inputs
+ * and read again). */
+static gg_status outputs(gg_instance *g, const char *fn)
 {
-    if (!gs_allowed(g, fn, GS_STEPPING | GS_FAILED))
-        return GS_ERROR;
-    g->v.mode = GS_TERMINATED;
-    return GS_OK;
-}
-
-gs_status gs_reset(gs_instance *g, const char *fn)
-{
-    if (!gs_allowed(g, fn, GS_ANY_STATE))
-        return GS_ERROR;
-    defaults(g);
-    return GS_OK;
-}
-
-/* ------------------------------------------------------------------ values */
-
-/* Scalars [*first, *first + *count) of Real value reference vr; 0 if there is none.
- * FMI 3.0's time (vr 0) is the scalar -1. */
-static int scalars_of(int fmi, unsigned vr, int *first, int *count)
-{
-    if (fmi == 2) {
-        if (vr >= GGSENSOR_NSCALARS)
-            return 0;
-        *first = (int)vr;
-        *count = 1;
-        return 1;
-    }
-    if (vr >= GGSENSOR3_NVARIABLES)
-        return 0;
-    *first = ggsensor3_first[vr];
-    *count = ggsensor3_size[vr];
-    return 1;
-}
-
-static int check_references(gs_instance *g, const char *fn, int fmi, const unsigned vr[],
-                            size_t nvr, const void *values, size_t nvalues)
-{
-    size_t i, total = 0;
-    int first, count;
-    if (nvr > 0 && (!vr || !values)) {
-        gs_log(g, GS_ERROR, "%s: a NULL array for %lu value references", fn, (unsigned long)nvr);
-        return 0;
-    }
-    for (i = 0; i < nvr; i++) {
-        if (!scalars_of(fmi, vr[i], &first, &count)) {
-            gs_log(g, GS_ERROR, "%s: no Real variable with value reference %u", fn, vr[i]);
-            return 0;
-        }
-        total += (size_t)count;
-    }
-    if (total != nvalues) {
-        gs_log(g, GS_ERROR, "%s: the value references hold %lu values, %lu given", fn,
-               (unsigned long)total, (unsigned long)nvalues);
-        return 0;
-    }
-    return 1;
-}
-
-gs_status gs_get_reals(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       double values[], size_t nvalues)
-{
-    gs_status status = GS_OK;
-    size_t i, k = 0;
-    int first = 0, count = 0, j, s, logged = 0;
-    if (!gs_allowed(g, fn, GS_INITIALISING | GS_STEPPING | GS_TERMINATED | GS_FAILED))
-        return GS_ERROR;
-    if (!check_references(g, fn, fmi, vr, nvr, values, nvalues))
-        return GS_ERROR;
-    for (i = 0; i < nvr; i++) {
-        scalars_of(fmi, vr[i], &first, &count);
-        for (j = 0; j < count; j++) {
-            s = first + j;
-            if (s < 0)
-                values[k++] = gs_time(g);
-            else if (s < GGSENSOR_FIRST_INPUT)
-                values[k++] = g->v.par[s - GGSENSOR_FIRST_PARAMETER];
-            else if (s < GGSENSOR_FIRST_OUTPUT)
-                values[k++] = g->v.in[s - GGSENSOR_FIRST_INPUT];
-            else {
-                if (g->dirty && g->v.mode != GS_FAILED)
-                    evaluate(g);
-                if (g->bad[0] || g->v.mode == GS_FAILED) {
-                    /* NaN, not the last good readings: a consumer that checks its inputs
-                     * refuses its own step too (Warning: a master may set good inputs
-                     * and read again). */
-                    status = g->v.mode == GS_FAILED ? GS_ERROR : GS_WARNING;
-                    if (!logged) {
-                        char t[32];
-                        ggs_format_double(gs_time(g), t, sizeof t);
-                        gs_log(g, status, "%s(t=%s s): %s; the outputs read are NaN and the "
-                               "next doStep is discarded", fn, t,
-                               g->bad[0] ? g->bad : "the instance failed");
-                        logged = 1;
-                    }
-                    values[k++] = NAN;
-                } else {
-                    values[k++] = g->out[s - GGSENSOR_FIRST_OUTPUT];
-                }
-            }
-        }
-    }
+    char t[32];
+    core *c = CORE(g);
+    gg_status status;
+    int i;
+    if (c->dirty && g->mode != GG_FAILED)
+        evaluate(g);
+    if (!c->bad[0] && g->mode != GG_FAILED)
+        return GG_OK;
+    status = g->mode == GG_FAILED ? GG_ERROR : GG_WARNING;
+    ggs_format_double(gg_time(g), t, sizeof t);
+    gg_log(g, status, "%s(t=%s s): %s; the outputs read are NaN and the next doStep is "
+           "discarded", fn, t, c->bad[0] ? c->bad : "the instance failed");
+    for (i = 0; i < GGSENSOR_NOUTPUTS; i++)
+        g->out[i] = NAN;
     return status;
 }
 
-gs_status gs_set_reals(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       const double values[], size_t nvalues)
-{
-    size_t i, k = 0;
-    int first = 0, count = 0, j, s;
-    if (!gs_allowed(g, fn, GS_INSTANTIATED | GS_INITIALISING | GS_STEPPING))
-        return GS_ERROR;
-    if (!check_references(g, fn, fmi, vr, nvr, values, nvalues))
-        return GS_ERROR;
-    for (i = 0; i < nvr; i++) {     /* every reference is checked before any is written */
-        scalars_of(fmi, vr[i], &first, &count);
-        s = first < 0 ? -1 : first;
-        if (s >= GGSENSOR_FIRST_INPUT && s < GGSENSOR_FIRST_OUTPUT)
-            continue;                                   /* inputs: always */
-        if (s >= 0 && s < GGSENSOR_FIRST_INPUT && g->v.mode != GS_STEPPING)
-            continue;                                   /* parameters: until initialised */
-        gs_log(g, GS_ERROR, "%s: %s %s cannot be set %s (nothing was set)", fn,
-               s < 0 ? "the independent variable" : s < GGSENSOR_FIRST_INPUT ? "parameter"
-               : "output", s < 0 ? "time" : ggsensor_scalar_name[s],
-               s >= 0 && s < GGSENSOR_FIRST_INPUT ? "after initialization" : "by the host");
-        return GS_ERROR;
-    }
-    for (i = 0; i < nvr; i++) {
-        scalars_of(fmi, vr[i], &first, &count);
-        for (j = 0; j < count; j++, k++) {
-            s = first + j;
-            if (s < GGSENSOR_FIRST_INPUT)
-                g->v.par[s - GGSENSOR_FIRST_PARAMETER] = values[k];
-            else
-                g->v.in[s - GGSENSOR_FIRST_INPUT] = values[k];
-        }
-    }
-    g->dirty = 1;
-    return GS_OK;
-}
+/* ----------------------------------------------------- seed and earth */
 
 /* The non-Real parameters: value reference `want` of FMI version fmi, nvr of them. */
-static int check_parameter(gs_instance *g, const char *fn, int fmi, const unsigned vr[],
+static int check_parameter(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
                            size_t nvr, const void *values, int seed, int setting)
 {
     size_t i;
-    unsigned want = seed ? (fmi == 2 ? GS_VR_SEED : GS3_VR_SEED)
-                         : (fmi == 2 ? GS_VR_EARTH : GS3_VR_EARTH);
+    unsigned want = seed ? (fmi == 2 ? VR_SEED : VR3_SEED) : (fmi == 2 ? VR_EARTH : VR3_EARTH);
     if (nvr > 0 && (!vr || !values)) {
-        gs_log(g, GS_ERROR, "%s: a NULL array for %lu value references", fn, (unsigned long)nvr);
+        gg_log(g, GG_ERROR, "%s: a NULL array for %lu value references", fn, (unsigned long)nvr);
         return 0;
     }
     for (i = 0; i < nvr; i++)
         if (vr[i] != want) {
-            gs_log(g, GS_ERROR, "%s: no %s variable with value reference %u", fn,
+            gg_log(g, GG_ERROR, "%s: no %s variable with value reference %u", fn,
                    seed ? (fmi == 2 ? "Integer" : "Int64") : "String", vr[i]);
             return 0;
         }
-    if (setting && nvr > 0 && !(g->v.mode & (GS_INSTANTIATED | GS_INITIALISING))) {
-        gs_log(g, GS_ERROR, "%s: parameter %s cannot be set in mode %s (nothing was set)", fn,
-               seed ? "seed" : "earth", gs_mode_name(g->v.mode));
+    if (setting && nvr > 0 && !(g->mode & (GG_INSTANTIATED | GG_INITIALISING))) {
+        gg_log(g, GG_ERROR, "%s: parameter %s cannot be set in mode %s (nothing was set)", fn,
+               seed ? "seed" : "earth", gg_mode_name(g->mode));
         return 0;
     }
     return 1;
 }
 
-gs_status gs_get_seed(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                      int64_t values[])
+/* The seed, by way of int64 (the model's type; FMI 2.0's fmi2Integer is an int). */
+static gg_status get_seed(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                          size_t nvr, int64_t values[])
 {
     size_t i;
-    if (!gs_allowed(g, fn, GS_ANY_STATE & ~GS_INSTANTIATED)
+    if (!gg_allowed(g, fn, GG_ANY_STATE & ~GG_INSTANTIATED)
         || !check_parameter(g, fn, fmi, vr, nvr, values, 1, 0))
-        return GS_ERROR;
+        return GG_ERROR;
     for (i = 0; i < nvr; i++)
-        values[i] = g->v.seed;
-    return GS_OK;
+        values[i] = CORE(g)->v.seed;
+    return GG_OK;
 }
 
-gs_status gs_set_seed(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                      const int64_t values[])
+static gg_status set_seed(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                          size_t nvr, const int64_t values[])
 {
     size_t i;
-    if (!gs_allowed(g, fn, GS_INSTANTIATED | GS_INITIALISING | GS_STEPPING)
+    if (!gg_allowed(g, fn, GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING)
         || !check_parameter(g, fn, fmi, vr, nvr, values, 1, 1))
-        return GS_ERROR;
+        return GG_ERROR;
     for (i = 0; i < nvr; i++)
-        g->v.seed = values[i];
-    g->dirty = 1;
-    return GS_OK;
+        CORE(g)->v.seed = values[i];
+    CORE(g)->dirty = 1;
+    return GG_OK;
 }
 
-gs_status gs_get_earth(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       const char *values[])
+#define ONE_SEED "this FMU has one Integer variable, seed"
+#define SCALAR_SEED "the random seed is a scalar: one value per value reference"
+#define SCALAR_EARTH "earth is a scalar: one value per value reference"
+
+static gg_status get_integers(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                              size_t nvr, void *values, size_t nvalues)
+{
+    int64_t v[1];
+    gg_status status;
+    if (fmi == 3)
+        return nvalues != nvr ? gg_unsupported(g, fn, SCALAR_SEED)
+                              : get_seed(g, fn, 3, vr, nvr, values);
+    if (nvr > 1)
+        return gg_unsupported(g, fn, ONE_SEED);
+    status = get_seed(g, fn, 2, vr, nvr, v);
+    if (status == GG_OK && nvr == 1) {
+        if (!values)
+            return gg_unsupported(g, fn, "value is NULL");
+        *(int *)values = (int)v[0];
+    }
+    return status;
+}
+
+static gg_status set_integers(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                              size_t nvr, const void *values, size_t nvalues)
+{
+    int64_t v[1];
+    if (fmi == 3)
+        return nvalues != nvr ? gg_unsupported(g, fn, SCALAR_SEED)
+                              : set_seed(g, fn, 3, vr, nvr, values);
+    if (nvr > 1 || (nvr == 1 && !values))
+        return gg_unsupported(g, fn, nvr > 1 ? ONE_SEED : "value is NULL");
+    if (nvr == 1)
+        v[0] = *(const int *)values;
+    return set_seed(g, fn, 2, vr, nvr, v);
+}
+
+static gg_status get_strings(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                             size_t nvr, const char *values[], size_t nvalues)
 {
     size_t i;
-    if (!gs_allowed(g, fn, GS_ANY_STATE & ~GS_INSTANTIATED)
+    if (fmi == 3 && nvalues != nvr)
+        return gg_unsupported(g, fn, SCALAR_EARTH);
+    if (!gg_allowed(g, fn, GG_ANY_STATE & ~GG_INSTANTIATED)
         || !check_parameter(g, fn, fmi, vr, nvr, values, 0, 0))
-        return GS_ERROR;
+        return GG_ERROR;
     for (i = 0; i < nvr; i++)
-        values[i] = g->v.earth;       /* valid until the next call, as FMI allows */
-    return GS_OK;
+        values[i] = CORE(g)->v.earth;       /* valid until the next call, as FMI allows */
+    return GG_OK;
 }
 
-gs_status gs_set_earth(gs_instance *g, const char *fn, int fmi, const unsigned vr[], size_t nvr,
-                       const char *const values[])
+static gg_status set_strings(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
+                             size_t nvr, const char *const values[], size_t nvalues)
 {
     size_t i;
-    if (!gs_allowed(g, fn, GS_INSTANTIATED | GS_INITIALISING | GS_STEPPING)
+    if (fmi == 3 && nvalues != nvr)
+        return gg_unsupported(g, fn, SCALAR_EARTH);
+    if (!gg_allowed(g, fn, GG_INSTANTIATED | GG_INITIALISING | GG_STEPPING)
         || !check_parameter(g, fn, fmi, vr, nvr, values, 0, 1))
-        return GS_ERROR;
+        return GG_ERROR;
     for (i = 0; i < nvr; i++)
-        if (!values[i] || strlen(values[i]) >= GS_EARTH_SIZE) {
-            gs_log(g, GS_ERROR, "%s: parameter earth: %s (nothing was set)", fn,
+        if (!values[i] || strlen(values[i]) >= EARTH_SIZE) {
+            gg_log(g, GG_ERROR, "%s: parameter earth: %s (nothing was set)", fn,
                    values[i] ? "longer than 64 bytes" : "a NULL string");
-            return GS_ERROR;
+            return GG_ERROR;
         }
     for (i = 0; i < nvr; i++)
-        snprintf(g->v.earth, sizeof g->v.earth, "%s", values[i]);
-    g->dirty = 1;
-    return GS_OK;
+        snprintf(CORE(g)->v.earth, sizeof CORE(g)->v.earth, "%s", values[i]);
+    CORE(g)->dirty = 1;
+    return GG_OK;
 }
+
+/* --------------------------------------------------------------- FMU state */
+
+enum { F_SEED = GG_NCOMMON_FIELDS, F_EARTH, F_K, NFIELDS };
+static const ggfmu_field FIELDS[NFIELDS] = {
+    GG_COMMON_FIELDS, {"seed", 'i'}, {"earth", 's'}, {"k", 'i'}};
+
+static void save(const gg_instance *g, gg_snapshot *s)
+{
+    *VALUES_OF(s) = ((const core *)g->core)->v;
+}
+
+/* The same sensor: the rollback keeps the instance's (and its noise cursor). */
+static int same_sensor(const gg_instance *g, const gg_snapshot *s)
+{
+    const values *a = &((const core *)g->core)->v, *b = VALUES_OF(s);
+    return memcmp(g->par, s->par, GGSENSOR_NPARAMETERS * sizeof g->par[0]) == 0
+           && a->seed == b->seed && strcmp(a->earth, b->earth) == 0;
+}
+
+static gg_status restore(gg_instance *g, const char *fn, const gg_snapshot *s)
+{
+    char why[512];
+    core *c = CORE(g);
+    if ((s->mode & GG_RUNNING) && !(c->built && same_sensor(g, s))) {
+        if (build(s->par, VALUES_OF(s), &c->sensor, why, sizeof why) != 0) {  /* checked when made */
+            gg_log(g, GG_ERROR, "%s: the FMU state does not build a sensor: %s", fn, why);
+            c->built = 0;                      /* the sensor was overwritten */
+            g->mode = GG_FAILED;
+            return GG_ERROR;
+        }
+    }
+    c->built = (s->mode & GG_RUNNING) != 0;
+    c->v = *VALUES_OF(s);
+    c->dirty = 1;
+    c->bad[0] = '\0';
+    return GG_OK;
+}
+
+static void write_fields(ggfmu_writer *w, const gg_snapshot *s)
+{
+    const values *v = VALUES_OF(s);
+    const long long seed = v->seed, k = v->k;
+    ggfmu_put_field(w, F_SEED, 1, &seed);
+    ggfmu_put_field(w, F_EARTH, (uint32_t)strlen(v->earth), v->earth);
+    ggfmu_put_field(w, F_K, 1, &k);
+}
+
+static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const uint32_t count[],
+                       const unsigned char *const data[])
+{
+    char why[400];
+    values *v = VALUES_OF(s);
+    long long seed = 0, k = 0;
+    const int running = (s->mode & GG_RUNNING) != 0;
+    if (!gg_get_int(r, F_SEED, count[F_SEED], data[F_SEED], &seed)
+        || !gg_get_int(r, F_K, count[F_K], data[F_K], &k))
+        return 0;
+    if (seed < 0)
+        return ggfmu_fail(r, "%s", "the random seed is negative");
+    v->seed = seed;
+    if (count[F_EARTH] >= EARTH_SIZE || memchr(data[F_EARTH], 0, count[F_EARTH]) != NULL)
+        return ggfmu_fail(r, "%s", "the earth parameter is longer than 64 bytes or holds a "
+                          "NUL byte");
+    memcpy(v->earth, data[F_EARTH], count[F_EARTH]);
+    v->earth[count[F_EARTH]] = '\0';
+    if (k < 0 || (!running && k != 0) || k >= (1LL << 53))
+        return ggfmu_fail(r, "%s", "the sample index k is out of range for the mode");
+    v->k = k;
+    if (running) {                   /* the sensor it must build, in scratch memory */
+        ggs_sensor *scratch = g->host.alloc(1, sizeof *scratch);
+        int built;
+        double dt;
+        if (!scratch)
+            return ggfmu_fail(r, "%s", "out of memory");
+        built = build(s->par, v, scratch, why, sizeof why) == 0;
+        dt = scratch->dt;
+        g->host.release(scratch);
+        if (!built)
+            return ggfmu_fail(r, "its parameters do not build a sensor (%s)", why);
+        if (!isfinite(s->t0 + (double)k * dt))
+            return ggfmu_fail(r, "%s", "its time is not finite");
+    }
+    return 1;
+}
+
+/* ------------------------------------------------------------------ model */
+
+const gg_model ggfmu_this_model = {
+    GGSENSOR_MODEL_IDENTIFIER, GGSENSOR_TOKEN, GGSENSOR_BUILD_ID, "sensor",
+    GGSENSOR_NPARAMETERS, GGSENSOR_NINPUTS, GGSENSOR_NOUTPUTS, 0, GGSENSOR3_NVARIABLES,
+    ggsensor_scalar_name, ggsensor_start, NULL, ggsensor3_first, ggsensor3_size,
+    ggsensor_log_category,
+    sizeof(core), sizeof(values), FIELDS, NFIELDS,
+    defaults, changed, initialise, elapsed, step, outputs,
+    get_integers, set_integers, get_strings, set_strings,
+    save, restore, write_fields, read_fields,
+};

@@ -2,17 +2,17 @@
 
 One builder for every native model: ``NATIVE_MODELS`` is the table of them
 (:class:`NativeModel`: its variable table, its C prefix, its hand-written C files). Each
-FMU is built the same way. For GGNavigator the C (``ggins/native/`` when installed,
-``native/`` in a checkout) is:
+FMU is built the same way, from the C in ``ggins/native/`` when installed, ``native/``
+in a checkout (native/README.md):
 
-- the core, ``ggnav_core.c/.h``: the navigator, a mirror of ggins/nav/navigator.py;
-- the FMU model both FMI versions share, ``ggnav_fmu.h``, ``ggnav_fmu.c`` (lifecycle,
-  values, step) and ``ggnav_fmustate.c`` (FMU states and their serialization, the
-  bytes and SHA-256 trailer by ``ggfmu_blob.c``, which every native FMU shares);
-- one thin wrapper per FMI version, ``ggnav_fmi2.c`` and ``ggnav_fmi3.c``.
-
-GGAidedNavigator's (``ggaided_*``) and GGSensor's (``ggsensor_*``: its own core, numpy's
-random numbers, the FMU model and states) follow the same pattern.
+- the model's numerical core (GGNavigator: ``ggnav_core.c/.h``, the navigator, a mirror
+  of ggins/nav/navigator.py; GGAidedNavigator: that core under the filter,
+  ``ggaided_*``; GGSensor: its own core and numpy's random numbers, ``ggsensor_*``);
+- its one glue file, ``<prefix>_fmu.c``: what only the model knows (its parameter
+  checks, initialise, step, outputs, its FMU-state fields), a table of callbacks;
+- the FMU layer every model shares (``LAYER_FILES``, ``ggfmu.h``): lifecycle, values,
+  FMU states (``ggfmu_state.c``, the blob's bytes and SHA-256 by ``ggfmu_blob.c``),
+  and the FMI 2.0 or 3.0 entry points, ``ggfmu_fmi2.c`` or ``ggfmu_fmi3.c``.
 
 Generated here for each FMU: ``<prefix>_variables.h/.c`` from the variable table
 (ggins.fmi.variables: value references, names, start values) and ``<prefix>_build.h``
@@ -29,8 +29,8 @@ each with ``binaries/<platform>/NAME.<so|dll|dylib>`` for every platform built
 (ggins.build.cc.PLATFORMS; FMI 2.0 names no folder for aarch64), ``sources/`` and
 ``documentation/``; the reference files are written beside them by ggins.build.fmus.
 
-To add a model: its variable table in ggins.fmi.variables, its C files in ``native/``
-(``<prefix>_*.c/.h``, including ``<prefix>_variables.h`` and ``<prefix>_build.h``), and
+To add a model: its variable table in ggins.fmi.variables, its core and glue file in
+``native/`` (the glue including ``<prefix>_variables.h`` and ``<prefix>_build.h``), and
 one ``NativeModel`` entry in ``NATIVE_MODELS`` below; ``ggins build`` then builds it
 (``models`` "native" builds them all).
 Two builds of the same sources are the same bytes (ggins.build.cc; the zip's
@@ -76,8 +76,9 @@ class NativeModel:
         return native_fmu(self.identifier, fmi)
 
 
-def _c_files(*files: str, wrapper: str = "ggfmu_fmi{}.c") -> dict:
-    return {fmi: (*files, wrapper.format(fmi)) for fmi in (2, 3)}
+def _c_files(*files: str) -> dict:
+    """{FMI version: the files, then the layer's entry points of that version}."""
+    return {fmi: (*files, f"ggfmu_fmi{fmi}.c") for fmi in (2, 3)}
 
 
 #: The FMU layer every native model shares (native/ggfmu*.c/.h): lifecycle, values and
@@ -91,16 +92,14 @@ NATIVE_MODELS = {m.identifier: m for m in (
     NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", *LAYER_HEADERS),
                 _c_files("ggnav_core.c", "ggnav_fmu.c", *LAYER_FILES)),
     # The aided navigator: the navigator's core under the filter (ggaided_core.h).
-    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", "ggaided_fmu.h",
-                                          "ggfmu_blob.h"),
+    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", *LAYER_HEADERS),
                 _c_files("ggnav_core.c", "ggaided_kalman.c", "ggaided_model.c",
-                         "ggaided_core.c", "ggaided_fmu.c", "ggaided_fmustate.c", "ggfmu_blob.c",
-                         wrapper="ggaided_fmi{}.c")),
+                         "ggaided_core.c", "ggaided_fmu.c", *LAYER_FILES)),
     # The sensor: its own core (field, eq. 6, instrument, numpy's random numbers).
     NativeModel(SENSOR, "ggsensor", ("ggsensor_core.h", "ggsensor_random.h",
-                                     "ggsensor_ziggurat.h", "ggsensor_fmu.h", "ggfmu_blob.h"),
+                                     "ggsensor_ziggurat.h", *LAYER_HEADERS),
                 _c_files("ggsensor_core.c", "ggsensor_random.c", "ggsensor_fmu.c",
-                         "ggsensor_fmustate.c", "ggfmu_blob.c", wrapper="ggsensor_fmi{}.c")),
+                         *LAYER_FILES)),
 )}
 MODEL = NAVIGATOR.identifier            # the default model of the functions below
 #: GGNavigator's C (kept as names: the tests and tools build from them).
