@@ -489,28 +489,13 @@ def test_parameters_that_can_never_step_are_refused_by_name(aided):
 
 # --------------------------------------------------------------------------- bare C host
 
-SHIM = """/* ggnav_variables.h for tests/bare_host.c: the native GGAidedNavigator's names. */
-#include "ggaided_variables.h"
-#define GGNAV_MODEL_IDENTIFIER GGAIDED_MODEL_IDENTIFIER
-#define GGNAV_NINPUTS GGAIDED_NINPUTS
-#define GGNAV_NOUTPUTS GGAIDED_NOUTPUTS
-#define GGNAV_FIRST_INPUT GGAIDED_FIRST_INPUT
-#define GGNAV_FIRST_OUTPUT GGAIDED_FIRST_OUTPUT
-#define GGNAV_NSCALARS GGAIDED_NSCALARS
-#define GGNAV_VR_L GGAIDED_VR_L
-#define GGNAV_NBOOLEANS GGAIDED_NBOOLEANS
-#define GGNAV_FIRST_BOOLEAN GGAIDED_FIRST_BOOLEAN
-"""
-
-
 @pytest.fixture(scope="module")
 def bare(aided, tmp_path_factory):
     """build(kind) -> (bare host, FMU folder with its library built with the same flags):
-    tests/bare_host.c on the FMI 2.0 GGAidedNavigator, plain or with sanitizers."""
+    tests/bare_host.c on the FMI 2.0 GGAidedNavigator (its descriptor
+    tests/bare_host_ggaided.h), plain or with sanitizers."""
     root = tmp_path_factory.mktemp("aided_bare")
     unz = Path(extract(str(aided[2]), str(root / "fmu")))
-    (root / "shim").mkdir()
-    (root / "shim" / "ggnav_variables.h").write_text(SHIM)
     made = {}
 
     def build(kind=None):
@@ -525,8 +510,9 @@ def bare(aided, tmp_path_factory):
                                       include_dirs=[src],
                                       extra_flags=(*nativebuild.EXTRA_FLAGS, *flags))
             exe = cbuild.compile_program([HERE / "bare_host.c"], root / f"bare_host_{kind}",
-                                         include_dirs=[root / "shim", fmu / "sources"],
-                                         extra_flags=("-pthread", *flags))
+                                         include_dirs=[fmu / "sources"],
+                                         extra_flags=("-pthread", *flags,
+                                                      '-DBARE_HOST_MODEL="bare_host_ggaided.h"'))
             made[kind] = (exe, fmu)
         return made[kind]
     yield build
@@ -571,11 +557,32 @@ def test_asan_ubsan_report_nothing_on_the_hostile_calls_and_a_fuzz(bare, aided):
         exe, fmu = bare("asan")
     except RuntimeError as exc:
         pytest.skip(f"ASan/UBSan not available with this compiler: {exc}")
-    for mode, arg in (("hostile", None), ("exercise", None), ("fuzz", 3000)):
+    for mode, arg in (("hostile", None), ("exercise", None), ("sequences", 300), ("fuzz", 3000)):
         r = run_host(exe, fmu, _readings(aided), mode, arg)
         assert r.returncode == 0, (mode, r.stdout + r.stderr)
         assert "ERROR: " not in r.stderr and "runtime error" not in r.stderr, r.stderr
     assert "3000 mutations, 0 accepted" in r.stdout or ", 0 accepted" in r.stdout, r.stdout
+
+
+def test_the_crash_sequences_through_the_fmi3_calls_under_asan(aided, tmp_path):
+    """Issue 22 items 1-3 and unfreed states through the fmi3 calls, in the bare FMI 3.0
+    host (tests/bare_host3.c), the FMU's library and the host under ASan and UBSan."""
+    fmu = Path(extract(str(aided[3]), str(tmp_path / "fmu3")))
+    src = fmu / "sources"
+    flags = SANITIZE["asan"]
+    try:
+        cbuild.compile_shared([src / u for u in nativebuild.compilation_units(3, MODEL)],
+                              fmu / nativebuild.binary_path(3, model=MODEL), include_dirs=[src],
+                              extra_flags=(*nativebuild.EXTRA_FLAGS, *flags))
+        exe = cbuild.compile_program([HERE / "bare_host3.c"], tmp_path / "host3",
+                                     include_dirs=[src], extra_flags=(
+                                         *flags, '-DBARE_HOST_MODEL="bare_host_ggaided.h"'))
+    except RuntimeError as exc:
+        pytest.skip(f"ASan/UBSan not available with this compiler: {exc}")
+    r = subprocess.run([str(exe), str(fmu), "hostile"], env=BARE_ENV, capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0 and "bare_host3: ok" in r.stdout, r.stdout + r.stderr[-3000:]
+    assert "ERROR: " not in r.stderr and "runtime error" not in r.stderr, r.stderr
 
 
 @pytest.mark.slow

@@ -433,6 +433,22 @@ def test_the_crash_sequences_of_the_python_wrapper_give_the_documented_status(ba
         assert "Sanitizer" not in r.stderr and "runtime error" not in r.stderr, r.stderr
 
 
+def test_the_crash_sequences_through_the_fmi3_calls_under_asan(unzipped, tmp_path):
+    """The same sequences in the bare FMI 3.0 host (tests/bare_host3.c, mode hostile),
+    the FMU's library and the host under ASan, UBSan and LeakSanitizer."""
+    fmu = tmp_path / "fmu3"
+    shutil.copytree(unzipped[3], fmu)
+    compile_fmu_library(fmu / "sources", 3, fmu / nativebuild.binary_path(3),
+                        SANITIZE["asan"])
+    exe = cbuild.compile_program([HERE / "bare_host3.c"], tmp_path / "host3",
+                                 include_dirs=[fmu / "sources"], extra_flags=SANITIZE["asan"])
+    r = subprocess.run([str(exe), str(fmu), "hostile"], env={**BARE_ENV,
+                       "ASAN_OPTIONS": "detect_leaks=1"}, capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0 and "bare_host3: ok" in r.stdout, r.stdout + r.stderr[-3000:]
+    assert "Sanitizer" not in r.stderr and "runtime error" not in r.stderr, r.stderr
+
+
 @pytest.mark.parametrize("fmi", [2, 3])
 def test_state_functions_refuse_null_pointers_and_wrong_sizes(native, fmi):
     """Issue 22, items 1-3, through the raw FMI functions of both native FMUs (ctypes):
@@ -490,6 +506,18 @@ def test_valgrind_finds_no_leak_with_unfreed_states(bare_host, native):
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     assert "definitely lost: 0 bytes" in r.stderr or "no leaks are possible" in r.stderr, \
         r.stderr[-3000:]
+
+
+def test_random_hostile_api_sequences_return_statuses_under_asan(bare_host, native):
+    """750 sequences of 60 calls in any order with hostile values (NaN, huge, wrong times
+    and steps, states of the sequence, serialized and corrupted), in the one bare host
+    every native model shares: a status every time, no sanitizer report, every
+    instance freed with the states it holds."""
+    exe, fmu = bare_host("asan")
+    r = run_host(exe, fmu, native[2].parent / "GGNavigator_in.csv", "sequences", 750,
+                 {"ASAN_OPTIONS": "detect_leaks=1"})
+    assert r.returncode == 0 and "Sanitizer" not in r.stderr, r.stdout + r.stderr[-3000:]
+    assert "750 of 60 calls" in r.stdout and ", 0 bad statuses" in r.stdout, r.stdout
 
 
 def _fuzz(bare_host, native, kind, n):

@@ -245,8 +245,9 @@ def fmus(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def bare_host(fmus, tmp_path_factory):
-    """compile(sanitize: None, "asan" or "tsan") -> (bare_host_sensor executable,
-    extracted FMI 2.0 FMU whose library has the same flags)."""
+    """compile(sanitize: None, "asan" or "tsan") -> (tests/bare_host.c for GGSensor (its
+    descriptor tests/bare_host_ggsensor.h), extracted FMI 2.0 FMU whose library has the
+    same flags)."""
     import shutil
     import zipfile
     from ggins.build import cc, native
@@ -264,10 +265,11 @@ def bare_host(fmus, tmp_path_factory):
                 cc.compile_shared([src / u for u in native.compilation_units(2, "GGSensor")],
                                   fmu / native.binary_path(2, None, "GGSensor"),
                                   include_dirs=[src], extra_flags=(*native.EXTRA_FLAGS, *flags))
-            exe = cc.compile_program([ROOT / "tests" / "bare_host_sensor.c"],
+            exe = cc.compile_program([ROOT / "tests" / "bare_host.c"],
                                      root / f"bare_host_sensor_{sanitize}",
-                                     include_dirs=[fmu / "sources", ROOT / "tests"],
-                                     extra_flags=(*flags, "-pthread", "-ldl"))
+                                     include_dirs=[fmu / "sources"],
+                                     extra_flags=(*flags, "-pthread", "-ldl",
+                                                  '-DBARE_HOST_MODEL="bare_host_ggsensor.h"'))
             made[sanitize] = (exe, fmu)
         return made[sanitize]
     yield build
@@ -275,9 +277,10 @@ def bare_host(fmus, tmp_path_factory):
 
 
 def run_host(exe, fmu, *args, timeout=900):
-    done = subprocess.run([str(exe), str(fmu), *map(str, args)], env=BARE_ENV,
+    """The bare host on the sensor's own synthetic inputs ("-"): MODE [N]."""
+    done = subprocess.run([str(exe), str(fmu), "-", *map(str, args)], env=BARE_ENV,
                           capture_output=True, text=True, timeout=timeout)
-    assert done.returncode == 0 and "bare_host_sensor: ok" in done.stdout, \
+    assert done.returncode == 0 and "bare_host: ok" in done.stdout, \
         done.stdout[-2000:] + done.stderr[-4000:]
     return done.stdout
 
@@ -371,9 +374,11 @@ def test_fmus_validate_and_read_as_the_python_sensor(fmus, fmi):
 def test_bare_host_two_instances_rollback_bad_inputs_and_calls_out_of_order(bare_host):
     """5000 steps (across the noise's block boundary at 4096) of two instances, bit for
     bit; rollbacks, NaN and non-unit inputs, steps at the wrong time or size, calls out
-    of order, an invalid parameter: each the documented status (tests/bare_host_sensor.c)."""
+    of order, an invalid parameter: each the documented status (tests/bare_host.c, modes
+    run and exercise)."""
     exe, fmu = bare_host()
     assert "5000 steps" in run_host(exe, fmu, "run", 5000)
+    assert "5000 steps, two instances bit for bit" in run_host(exe, fmu, "exercise", 5000)
 
 
 def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
@@ -382,7 +387,7 @@ def test_crash_sequences_1_to_3_and_unfreed_states_under_asan(bare_host):
     left unfreed are freed by freeInstance (LeakSanitizer)."""
     exe, fmu = bare_host("asan")
     run_host(exe, fmu, "hostile")
-    run_host(exe, fmu, "run", 300)
+    run_host(exe, fmu, "exercise", 300)
 
 
 def test_750_random_hostile_api_sequences_return_statuses_under_asan(bare_host):
@@ -484,7 +489,7 @@ def test_valgrind_finds_no_leak_or_error_with_unfreed_states(bare_host):
     exe, fmu = bare_host()
     done = subprocess.run(["valgrind", "--leak-check=full", "--error-exitcode=9",
                            "--errors-for-leak-kinds=definite,indirect", str(exe), str(fmu),
-                           "hostile"], env=BARE_ENV, capture_output=True, text=True,
+                           "-", "hostile"], env=BARE_ENV, capture_output=True, text=True,
                           timeout=900)
     assert done.returncode == 0 and "All heap blocks were freed" in done.stderr, \
         done.stderr[-3000:]
@@ -611,10 +616,11 @@ def test_crash_sequences_1_to_3_in_an_fmi3_host_under_asan(fmus, tmp_path):
     cc.compile_shared([src / u for u in native.compilation_units(3, "GGSensor")],
                       fmu / native.binary_path(3, None, "GGSensor"), include_dirs=[src],
                       extra_flags=(*native.EXTRA_FLAGS, *SANITIZE["asan"]))
-    exe = cc.compile_program([ROOT / "tests" / "bare_host3_sensor.c"], tmp_path / "host3",
-                             include_dirs=[src, ROOT / "tests"],
-                             extra_flags=(*SANITIZE["asan"], "-ldl"))
-    done = subprocess.run([str(exe), str(fmu)], env=BARE_ENV, capture_output=True, text=True,
-                          timeout=600)
-    assert done.returncode == 0 and "bare_host3_sensor: ok" in done.stdout, \
+    exe = cc.compile_program([ROOT / "tests" / "bare_host3.c"], tmp_path / "host3",
+                             include_dirs=[src],
+                             extra_flags=(*SANITIZE["asan"], "-ldl",
+                                          '-DBARE_HOST_MODEL="bare_host_ggsensor.h"'))
+    done = subprocess.run([str(exe), str(fmu), "hostile"], env=BARE_ENV, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode == 0 and "bare_host3: ok" in done.stdout, \
         done.stdout + done.stderr[-4000:]
