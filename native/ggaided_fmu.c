@@ -8,6 +8,7 @@
  * where FMI allows.
  */
 #include "ggfmu.h"
+#include "ggfmu_navigator.h"
 #include "ggaided_build.h"
 #include "ggaided_core.h"
 #include "ggaided_variables.h"
@@ -28,9 +29,6 @@ typedef char gg_booleans_follow_the_reals[GGAIDED_FIRST_BOOLEAN
 typedef char gg_settings_are_the_parameters[GGAIDED_VR_st_sigma - GGAIDED_VR_filter_interval
                                             == GGA_NSETTINGS - 1 ? 1 : -1];
 
-#define NS GGNAV_STATE_SIZE
-#define ND GGNAV_DECODED_SIZE
-#define ORDER GGNAV_ORDER
 #define NF GGA_NF
 #define N GGA_N
 #define NN GGA_N_NAV
@@ -187,22 +185,11 @@ static void refused(void *context, const char *message)
 
 static gg_status step(gg_instance *g, const char *fn, double t, double h)
 {
-    char why[GG_MESSAGE_SIZE / 2], a[32], b[32];
+    char why[GG_MESSAGE_SIZE / 2], a[32];
     gga_sample z;
     gga_state *nav = &CORE(g)->nav;
-    double fixed;
     const double *aid = g->in + GGNAV_NREADINGS;   /* baro_h, gnss_r, gnss_v, st_q */
-    if (!(h > 0.0 && isfinite(h))) {
-        gg_format_double(t, a, sizeof a);
-        gg_format_double(h, b, sizeof b);
-        gg_log(g, GG_DISCARD, "%s(t=%s s): step size %s s must be positive and finite; "
-               "step refused, state unchanged", fn, a, b);
-        return GG_DISCARD;
-    }
-    fixed = nav->d.nav.h;
-    if (fixed != 0.0 && h != fixed && fabs(h - fixed) <= 1e-9 * fixed)
-        h = fixed;          /* rounding in the host's step arithmetic: the fixed step */
-    if (!gg_on_time(g, fn, t, h))
+    if (!gg_navigator_may_step(g, fn, t, &h, nav->d.nav.h))
         return GG_DISCARD;
     z.baro_valid = g->flags[0];
     z.gnss_valid = g->flags[1];
@@ -243,12 +230,10 @@ static gg_status outputs(gg_instance *g, const char *fn)
 
 /* The fields, in order (docs/fmu_state.md, "Native GGAidedNavigator"): GGNavigator's,
  * then the filter's (AidedState) and the Boolean inputs. */
-enum { F_K = GG_NCOMMON_FIELDS, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT, F_U, F_P, F_E,
-       F_BIAS, F_F, F_B, F_STEPS, F_COUNTS, F_FLAGS, NFIELDS };
+enum { F_P = GG_NNAV_FIELDS, F_E, F_BIAS, F_F, F_B, F_STEPS, F_COUNTS, F_FLAGS, NFIELDS };
 static const ggfmu_field FIELDS[NFIELDS] = {
-    GG_COMMON_FIELDS, {"k", 'i'}, {"h", 'f'}, {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'},
-    {"start", 'f'}, {"report", 'f'}, {"u", 'f'}, {"P", 'f'}, {"e", 'f'}, {"bias", 'f'},
-    {"F", 'f'}, {"B", 'f'}, {"steps", 'i'}, {"counts", 'i'}, {"flags", 'i'}};
+    GG_COMMON_FIELDS, GG_NAVIGATOR_FIELDS, {"P", 'f'}, {"e", 'f'}, {"bias", 'f'}, {"F", 'f'},
+    {"B", 'f'}, {"steps", 'i'}, {"counts", 'i'}, {"flags", 'i'}};
 
 static void save(const gg_instance *g, gg_snapshot *s)
 {
@@ -274,15 +259,8 @@ static void write_fields(ggfmu_writer *w, const gg_snapshot *s)
     const gga_dynamic *d = &NAV_OF(s)->d;
     const long long k = nav->k, steps[3] = {d->k_lin, d->k_P, d->every};
     const long long flags[GGAIDED_NBOOLEANS] = {s->flags[0], s->flags[1], s->flags[2]};
-    const int multistep = k >= ORDER, running = (s->mode & GG_RUNNING) != 0;
-    ggfmu_put_field(w, F_K, 1, &k);
-    ggfmu_put_field(w, F_H, k >= 1, &nav->h);
-    ggfmu_put_field(w, F_X, multistep ? NS : 0, nav->x);
-    ggfmu_put_field(w, F_LO, multistep ? NS : 0, nav->lo);
-    ggfmu_put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
-    ggfmu_put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
-    ggfmu_put_field(w, F_REPORT, NS, nav->report);
-    ggfmu_put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
+    const int running = (s->mode & GG_RUNNING) != 0;
+    gg_navigator_write(w, nav);
     ggfmu_put_field(w, F_P, running ? NF * NF : 0, d->P);
     ggfmu_put_field(w, F_E, running ? NF : 0, d->e);
     ggfmu_put_field(w, F_BIAS, running ? NB : 0, d->bias);
@@ -436,15 +414,11 @@ static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const ui
     ggnav_state *nav = &a->d.nav;
     char why[256];
     long long k;
-    int f, multistep;
+    int f;
     const int running = (s->mode & GG_RUNNING) != 0;
     (void)g;
-    if (count[F_K] != 1)
-        return ggfmu_fail(r, "%s", "the field \"k\" must hold one value");
-    memcpy(&k, data[F_K], 8);
-    if (k < 0 || (!running && k != 0) || k > (1LL << 53))
-        return ggfmu_fail(r, "%s", "the sample count k is out of range for the mode");
-    multistep = k >= ORDER;
+    if (!gg_navigator_read_k(r, count, data, running, &k))
+        return 0;
     memset(a, 0, sizeof *a);
     if (running) {
         gga_settings set;
@@ -455,36 +429,21 @@ static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const ui
             return ggfmu_fail(r, "its parameters are invalid: %s", why);
     }
     nav->k = k;
-    if (!ggfmu_get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
-        || !ggfmu_get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
-                              multistep ? ORDER * NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
-                              multistep ? 0 : (uint32_t)(k * ND), 1)
-        || !ggfmu_get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
-        || !ggfmu_get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
+    if (!gg_navigator_read(r, count, data, nav))
         return 0;
-    if (k >= 1 && !(nav->h > 0.0))
-        return ggfmu_fail(r, "%s", "the step h must be positive");
     if (!read_flags(r, count[F_FLAGS], data[F_FLAGS], s->flags))
         return 0;
     if (running) {
         double out[GGAIDED_NOUTPUTS];
-        if (!ggnav_consistent(nav))
-            return ggfmu_fail(r, "%s", "its report is not what its own samples, committed state "
-                              "and history give");
-        if (!isfinite(s->t0 + ggnav_time(nav)))
-            return ggfmu_fail(r, "%s", "its time is not finite");
+        if (!gg_navigator_check_running(r, nav, s->t0))
+            return 0;
         if (!read_filter(r, a, count, data))
             return 0;
         if (!outputs_of(a, out, why, sizeof why))
             return ggfmu_fail(r, "its outputs are not finite (%s)", why);
     } else {
-        uint32_t i;
-        for (i = 0; i < NS; i++)              /* before initialization there is no navigator */
-            if (nav->report[i] != 0.0)
-                return ggfmu_fail(r, "%s", "a navigator report in a state before initialization");
+        if (!gg_navigator_check_none(r, nav))
+            return 0;
         for (f = F_P; f <= F_COUNTS; f++)
             if (count[f] != 0)
                 return ggfmu_fail(r, "a filter field (\"%s\") in a state before initialization",

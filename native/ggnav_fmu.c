@@ -1,10 +1,11 @@
 /* GGNavigator in the native FMU layer (ggfmu.h): the navigator core (ggnav_core.h) and
  * what only it knows: its parameter ranges, building it at exitInitializationMode, its
- * step, its outputs, and its fields of the FMU state (docs/fmu_state.md, "Native
- * GGNavigator") with their validation. It mirrors the Python slave
+ * step, its outputs, and its FMU state (docs/fmu_state.md, "Native GGNavigator": the
+ * navigator's fields of ggfmu_navigator.h) with its validation. It mirrors the Python slave
  * (ggins/fmi/slave.py, fmu_src/ggnavigator_slave.py) where FMI allows.
  */
 #include "ggfmu.h"
+#include "ggfmu_navigator.h"
 #include "ggnav_build.h"
 #include "ggnav_core.h"
 #include "ggnav_variables.h"
@@ -18,10 +19,6 @@ GG_CHECK_INTERFACE(GGNAV);
 typedef char gg_inputs_are_the_readings[GGNAV_NINPUTS == GGNAV_NREADINGS ? 1 : -1];
 typedef char gg_parameters_are_the_core_s[GGNAV_NPARAMETERS == 18 ? 1 : -1];
 typedef char gg_no_booleans[GGNAV_NSCALARS == GGNAV_FIRST_OUTPUT + GGNAV_NOUTPUTS ? 1 : -1];
-
-#define NS GGNAV_STATE_SIZE
-#define ND GGNAV_DECODED_SIZE
-#define ORDER GGNAV_ORDER
 
 /* Parameter `name` of a parameter block (the core's argument order is the table's). */
 #define PAR(par, name) (&(par)[GGNAV_VR_##name])
@@ -120,20 +117,10 @@ static double elapsed(const gg_instance *g)
 
 static gg_status step(gg_instance *g, const char *fn, double t, double h)
 {
-    char why[GG_MESSAGE_SIZE / 2], a[32], b[32];
+    char why[GG_MESSAGE_SIZE / 2], a[32];
     ggnav_state saved, *nav = &CORE(g)->nav;
-    double out[GGNAV_NOUTPUTS], fixed;
-    if (!(h > 0.0 && isfinite(h))) {
-        gg_format_double(t, a, sizeof a);
-        gg_format_double(h, b, sizeof b);
-        gg_log(g, GG_DISCARD, "%s(t=%s s): step size %s s must be positive and finite; "
-               "step refused, state unchanged", fn, a, b);
-        return GG_DISCARD;
-    }
-    fixed = nav->h;
-    if (fixed != 0.0 && h != fixed && fabs(h - fixed) <= 1e-9 * fixed)
-        h = fixed;          /* rounding in the host's step arithmetic: the fixed step */
-    if (!gg_on_time(g, fn, t, h))
+    double out[GGNAV_NOUTPUTS];
+    if (!gg_navigator_may_step(g, fn, t, &h, nav->h))
         return GG_DISCARD;
     saved = *nav;
     if (ggnav_step(nav, g->in, h, why, sizeof why) != 0
@@ -167,11 +154,9 @@ static gg_status outputs(gg_instance *g, const char *fn)
 
 /* --------------------------------------------------------------- FMU state */
 
-/* The fields, in order (docs/fmu_state.md, "Native GGNavigator"). */
-enum { F_K = GG_NCOMMON_FIELDS, F_H, F_X, F_LO, F_HIST, F_START, F_REPORT, F_U, NFIELDS };
-static const ggfmu_field FIELDS[NFIELDS] = {
-    GG_COMMON_FIELDS, {"k", 'i'}, {"h", 'f'}, {"x", 'f'}, {"lo", 'f'}, {"hist", 'f'},
-    {"start", 'f'}, {"report", 'f'}, {"u", 'f'}};
+/* The fields, in order (docs/fmu_state.md, "Native GGNavigator"): the common ones, the
+ * navigator's. */
+static const ggfmu_field FIELDS[GG_NNAV_FIELDS] = {GG_COMMON_FIELDS, GG_NAVIGATOR_FIELDS};
 
 static void save(const gg_instance *g, gg_snapshot *s)
 {
@@ -192,35 +177,20 @@ static gg_status restore(gg_instance *g, const char *fn, const gg_snapshot *s)
 
 static void write_fields(ggfmu_writer *w, const gg_snapshot *s)
 {
-    const ggnav_state *nav = NAV_OF(s);
-    const long long k = nav->k;
-    const int multistep = k >= ORDER;
-    ggfmu_put_field(w, F_K, 1, &k);
-    ggfmu_put_field(w, F_H, k >= 1, &nav->h);
-    ggfmu_put_field(w, F_X, multistep ? NS : 0, nav->x);
-    ggfmu_put_field(w, F_LO, multistep ? NS : 0, nav->lo);
-    ggfmu_put_field(w, F_HIST, multistep ? ORDER * NS : 0, nav->hist);
-    ggfmu_put_field(w, F_START, multistep ? 0 : (uint32_t)(k * ND), nav->start);
-    ggfmu_put_field(w, F_REPORT, NS, nav->report);
-    ggfmu_put_field(w, F_U, k >= 1 ? ND : 0, nav->u);
+    gg_navigator_write(w, NAV_OF(s));
 }
 
 static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const uint32_t count[],
-                const unsigned char *const data[])
+                       const unsigned char *const data[])
 {
     ggnav_state *nav = NAV_OF(s);
     char why[256];
     long long k;
     uint32_t i;
     const int running = (s->mode & GG_RUNNING) != 0;
-    int multistep;
     (void)g;
-    if (count[F_K] != 1)
-        return ggfmu_fail(r, "%s", "the field \"k\" must hold one value");
-    memcpy(&k, data[F_K], 8);
-    if (k < 0 || (!running && k != 0) || k > (1LL << 53))
-        return ggfmu_fail(r, "%s", "the sample count k is out of range for the mode");
-    multistep = k >= ORDER;
+    if (!gg_navigator_read_k(r, count, data, running, &k))
+        return 0;
     memset(nav, 0, sizeof *nav);
     if (running) {
         if (ggnav_init(nav, *PAR(s->par, L), *PAR(s->par, omega_e), PAR(s->par, r0_x),
@@ -231,34 +201,20 @@ static int read_fields(gg_instance *g, ggfmu_reader *r, gg_snapshot *s, const ui
             return ggfmu_fail(r, "its parameters are invalid: %s", why);
     }
     nav->k = k;
-    if (!ggfmu_get_doubles(r, F_H, count[F_H], data[F_H], &nav->h, k >= 1, 1)
-        || !ggfmu_get_doubles(r, F_X, count[F_X], data[F_X], nav->x, multistep ? NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_LO, count[F_LO], data[F_LO], nav->lo, multistep ? NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_HIST, count[F_HIST], data[F_HIST], nav->hist[0],
-                              multistep ? ORDER * NS : 0, 1)
-        || !ggfmu_get_doubles(r, F_START, count[F_START], data[F_START], nav->start[0],
-                              multistep ? 0 : (uint32_t)(k * ND), 1)
-        || !ggfmu_get_doubles(r, F_REPORT, count[F_REPORT], data[F_REPORT], nav->report, NS, 1)
-        || !ggfmu_get_doubles(r, F_U, count[F_U], data[F_U], nav->u, k >= 1 ? ND : 0, 1))
+    if (!gg_navigator_read(r, count, data, nav))
         return 0;
-    if (k >= 1 && !(nav->h > 0.0))
-        return ggfmu_fail(r, "%s", "the step h must be positive");
     if (running) {
         double out[GGNAV_NOUTPUTS];
-        if (!ggnav_consistent(nav))
-            return ggfmu_fail(r, "%s", "its report is not what its own samples, committed state "
-                              "and history give");
-        if (!isfinite(s->t0 + ggnav_time(nav)))
-            return ggfmu_fail(r, "%s", "its time is not finite");
+        if (!gg_navigator_check_running(r, nav, s->t0))
+            return 0;
         ggnav_outputs(nav, out);
         for (i = 0; i < GGNAV_NOUTPUTS; i++)
             if (!isfinite(out[i]))
                 return ggfmu_fail(r, "its outputs are not finite (%s)",
                                   ggnav_scalar_name[GGNAV_FIRST_OUTPUT + i]);
     } else {
-        for (i = 0; i < NS; i++)              /* before initialization there is no navigator */
-            if (nav->report[i] != 0.0)
-                return ggfmu_fail(r, "%s", "a navigator report in a state before initialization");
+        if (!gg_navigator_check_none(r, nav))
+            return 0;
         memset(nav, 0, sizeof *nav);
     }
     return 1;
@@ -270,7 +226,7 @@ const gg_model ggfmu_this_model = {
     GGNAV_MODEL_IDENTIFIER, GGNAV_TOKEN, GGNAV_BUILD_ID, "navigator",
     GGNAV_NPARAMETERS, GGNAV_NINPUTS, GGNAV_NOUTPUTS, 0, GGNAV3_NVARIABLES,
     ggnav_scalar_name, ggnav_start, NULL, ggnav3_first, ggnav3_size, ggnav_log_category,
-    sizeof(core), sizeof(ggnav_state), FIELDS, NFIELDS,
+    sizeof(core), sizeof(ggnav_state), FIELDS, GG_NNAV_FIELDS,
     defaults, changed, initialise, elapsed, step, outputs,
     NULL, NULL, NULL, NULL,
     save, restore, write_fields, read_fields,

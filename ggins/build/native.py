@@ -85,16 +85,21 @@ def _c_files(*files: str) -> dict:
 #: FMU states; its FMI 2.0 or 3.0 entry points (ggfmu_fmi2.c, ggfmu_fmi3.c) come last.
 LAYER_HEADERS = ("ggfmu.h", "ggfmu_blob.h")
 LAYER_FILES = ("ggfmu.c", "ggfmu_state.c", "ggfmu_blob.c")
+#: The navigator core's part of the layer, for the models that carry it: the checks of
+#: a step, its FMU-state fields and their validation.
+NAVIGATOR_HEADERS = ("ggfmu_navigator.h",)
+NAVIGATOR_FILES = ("ggfmu_navigator.c",)
 
 
 #: The native models, by model identifier: what ``ggins build`` builds as "native".
 NATIVE_MODELS = {m.identifier: m for m in (
-    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", *LAYER_HEADERS),
-                _c_files("ggnav_core.c", "ggnav_fmu.c", *LAYER_FILES)),
+    NativeModel(NAVIGATOR, "ggnav", ("ggnav_core.h", *NAVIGATOR_HEADERS, *LAYER_HEADERS),
+                _c_files("ggnav_core.c", "ggnav_fmu.c", *NAVIGATOR_FILES, *LAYER_FILES)),
     # The aided navigator: the navigator's core under the filter (ggaided_core.h).
-    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", *LAYER_HEADERS),
+    NativeModel(AIDED_NATIVE, "ggaided", ("ggnav_core.h", "ggaided_core.h", *NAVIGATOR_HEADERS,
+                                          *LAYER_HEADERS),
                 _c_files("ggnav_core.c", "ggaided_kalman.c", "ggaided_model.c",
-                         "ggaided_core.c", "ggaided_fmu.c", *LAYER_FILES)),
+                         "ggaided_core.c", "ggaided_fmu.c", *NAVIGATOR_FILES, *LAYER_FILES)),
     # The sensor: its own core (field, eq. 6, instrument, numpy's random numbers).
     NativeModel(SENSOR, "ggsensor", ("ggsensor_core.h", "ggsensor_random.h",
                                      "ggsensor_ziggurat.h", *LAYER_HEADERS),
