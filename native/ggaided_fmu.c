@@ -129,21 +129,9 @@ static int build(const gg_instance *g, const double par[], gga_state *nav, char 
  * not finite (then why names it). */
 static int outputs_of(const gga_state *nav, double out[GGAIDED_NOUTPUTS], char *why, size_t n)
 {
-    size_t pos = 0;
-    int i, ok = 1;
     gga_outputs(nav, out);
     gga_covariance(nav, out + GGA_NOUTPUTS);
-    for (i = 0; i < GGAIDED_NOUTPUTS; i++) {
-        if (!isfinite(out[i])) {
-            if (ok && n)
-                pos += (size_t)snprintf(why, n, "non-finite outputs");
-            if (pos < n)
-                pos += (size_t)snprintf(why + pos, n - pos, " %s",
-                                        ggaided_scalar_name[GGAIDED_FIRST_OUTPUT + i]);
-            ok = 0;
-        }
-    }
-    return ok;
+    return gg_finite_outputs(out, why, n);
 }
 
 

@@ -114,6 +114,23 @@ int gg_nonfinite_parameters(const gg_instance *g, const double par[], char *why,
     return pos != 0;
 }
 
+int gg_finite_outputs(const double out[], char *why, size_t n)
+{
+    size_t pos = 0;
+    int i, ok = 1;
+    for (i = 0; i < M->noutputs; i++) {
+        if (!isfinite(out[i])) {
+            if (ok && n)
+                pos += (size_t)snprintf(why, n, "non-finite outputs");
+            if (pos < n)
+                pos += (size_t)snprintf(why + pos, n - pos, " %s",
+                                        M->scalar_name[FIRST_OUTPUT + i]);
+            ok = 0;
+        }
+    }
+    return ok;
+}
+
 int gg_range_problem(const gg_range ranges[], size_t nranges, const double par[], char *why,
                      size_t n)
 {

@@ -214,6 +214,9 @@ const char *gg_mode_name(int mode);
 /* "parameters not finite: name = value, ..." of every non-finite parameter into
  * why[0..n); 0 if there is none. */
 int gg_nonfinite_parameters(const gg_instance *g, const double par[], char *why, size_t n);
+/* 1 if every output is finite, else 0 and "non-finite outputs NAME ..." in why[0..n)
+ * (n may be 0). */
+int gg_finite_outputs(const double out[], char *why, size_t n);
 /* One range of a model's parameter checks: a scalar (size 1) or the norm of a vector
  * of `size` parameters from value reference vr, inside [lo, hi] `unit`. */
 typedef struct { const char *name; int vr, size; double lo, hi; const char *unit; } gg_range;

@@ -68,20 +68,8 @@ static int build(const gg_instance *g, const double par[], ggnav_state *nav, cha
 /* Outputs of a navigator; 0 if any is not finite (then `why` names them). */
 static int outputs_of(const ggnav_state *nav, double out[GGNAV_NOUTPUTS], char *why, size_t n)
 {
-    size_t pos = 0;
-    int i, ok = 1;
     ggnav_outputs(nav, out);
-    for (i = 0; i < GGNAV_NOUTPUTS; i++) {
-        if (!isfinite(out[i])) {
-            if (ok)
-                pos += (size_t)snprintf(why, n, "non-finite outputs");
-            if (pos < n)
-                pos += (size_t)snprintf(why + pos, n - pos, " %s",
-                                        ggnav_scalar_name[GGNAV_FIRST_OUTPUT + i]);
-            ok = 0;
-        }
-    }
-    return ok;
+    return gg_finite_outputs(out, why, n);
 }
 
 /* -------------------------------------------------------------- lifecycle */
