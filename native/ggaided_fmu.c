@@ -114,10 +114,10 @@ static int parameter_problem(const double par[GGAIDED_NPARAMETERS], char *why, s
 
 /* The aided navigator from the parameters (aidingslave.aided_navigator): 0, or
  * nonzero and why. Non-finite parameters are named as the FMU names them. */
-static int build(const gg_instance *g, const double par[], gga_state *nav, char *why, size_t n)
+static int build(const double par[], gga_state *nav, char *why, size_t n)
 {
     gga_settings set;
-    if (gg_nonfinite_parameters(g, par, why, n))
+    if (gg_nonfinite_parameters(par, why, n))
         return 1;
     if (parameter_problem(par, why, n) != 0)
         return 1;
@@ -152,7 +152,7 @@ static void changed(gg_instance *g, int parameters)
 static int initialise(gg_instance *g, char *why, size_t n)
 {
     core *c = CORE(g);
-    if (build(g, g->par, &c->nav, why, n) != 0 || !outputs_of(&c->nav, g->out, why, n)) {
+    if (build(g->par, &c->nav, why, n) != 0 || !outputs_of(&c->nav, g->out, why, n)) {
         memset(&c->nav, 0, sizeof c->nav);
         return 1;
     }
@@ -204,7 +204,7 @@ static gg_status outputs(gg_instance *g, const char *fn)
     if (g->mode != GG_INITIALISING || !c->out_stale)
         return GG_OK;
     c->out_stale = 0;
-    if (build(g, g->par, &c->nav, why, sizeof why) == 0
+    if (build(g->par, &c->nav, why, sizeof why) == 0
         && outputs_of(&c->nav, g->out, why, sizeof why))
         return GG_OK;
     for (i = 0; i < GGAIDED_NOUTPUTS; i++)

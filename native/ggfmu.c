@@ -98,12 +98,11 @@ gg_status gg_no_such_type(gg_instance *g, const char *fn, const char *type, size
     return GG_ERROR;
 }
 
-int gg_nonfinite_parameters(const gg_instance *g, const double par[], char *why, size_t n)
+int gg_nonfinite_parameters(const double par[], char *why, size_t n)
 {
     char v[32];
     size_t pos = 0;
     int i;
-    (void)g;
     for (i = 0; i < M->nparameters; i++) {
         if (!isfinite(par[i]) && pos < n) {
             gg_format_double(par[i], v, sizeof v);

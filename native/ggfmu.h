@@ -113,11 +113,11 @@ typedef struct {
                              size_t nvr, const char *values[], size_t nvalues);
     gg_status (*set_strings)(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
                              size_t nvr, const char *const values[], size_t nvalues);
-    /* FMU states: copy g->core into s->core; put g->core back from s (before the
-     * common fields are: s's mode, t0, parameters, inputs and flags are set after
-     * it returns GG_OK; an error it logs); the model's blob fields from field 4 on;
-     * read and validate them into s (the common fields read already), 0 with
-     * ggfmu_fail(r, ...) if refused. */
+    /* FMU states. save: g->core into s->core. restore: g->core from s->core, called
+     * before the layer sets g's mode, t0, parameters, inputs and flags from s (so it
+     * still sees g's own); an error it logs and returns. write: the model's blob
+     * fields, after the common ones. read: those fields into s, whose common fields
+     * are read already; every value validated, 0 (with ggfmu_fail) if refused. */
     void (*save)(const gg_instance *g, gg_snapshot *s);
     gg_status (*restore)(gg_instance *g, const char *fn, const gg_snapshot *s);
     void (*write)(ggfmu_writer *w, const gg_snapshot *s);
@@ -213,7 +213,7 @@ void gg_format_double(double v, char *buf, size_t n);
 const char *gg_mode_name(int mode);
 /* "parameters not finite: name = value, ..." of every non-finite parameter into
  * why[0..n); 0 if there is none. */
-int gg_nonfinite_parameters(const gg_instance *g, const double par[], char *why, size_t n);
+int gg_nonfinite_parameters(const double par[], char *why, size_t n);
 /* 1 if every output is finite, else 0 and "non-finite outputs NAME ..." in why[0..n)
  * (n may be 0). */
 int gg_finite_outputs(const double out[], char *why, size_t n);

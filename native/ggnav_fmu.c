@@ -54,10 +54,9 @@ static int parameter_problem(const double par[], char *why, size_t n)
 
 /* The navigator from the parameters (Navigator.__init__): 0, or nonzero and why.
  * Non-finite parameters are named as the FMU names them (r0_x, not the core's r0_e). */
-static int build(const gg_instance *g, const double par[], ggnav_state *nav, char *why,
-                 size_t n)
+static int build(const double par[], ggnav_state *nav, char *why, size_t n)
 {
-    if (gg_nonfinite_parameters(g, par, why, n))
+    if (gg_nonfinite_parameters(par, why, n))
         return 1;
     if (ggnav_init(nav, *PAR(par, L), *PAR(par, omega_e), PAR(par, r0_x), PAR(par, v0_x),
                    PAR(par, g0_x), PAR(par, w0_x), PAR(par, q0_w), why, n) != 0)
@@ -90,7 +89,7 @@ static int initialise(gg_instance *g, char *why, size_t n)
 {
     ggnav_state nav;
     double out[GGNAV_NOUTPUTS];
-    if (build(g, g->par, &nav, why, n) != 0 || !outputs_of(&nav, out, why, n))
+    if (build(g->par, &nav, why, n) != 0 || !outputs_of(&nav, out, why, n))
         return 1;
     CORE(g)->nav = nav;
     memcpy(g->out, out, sizeof out);
@@ -131,7 +130,7 @@ static gg_status outputs(gg_instance *g, const char *fn)
     if (g->mode != GG_INITIALISING || !CORE(g)->out_stale)
         return GG_OK;
     CORE(g)->out_stale = 0;
-    if (build(g, g->par, &nav, why, sizeof why) == 0 && outputs_of(&nav, g->out, why, sizeof why))
+    if (build(g->par, &nav, why, sizeof why) == 0 && outputs_of(&nav, g->out, why, sizeof why))
         return GG_OK;
     for (i = 0; i < GGNAV_NOUTPUTS; i++)
         g->out[i] = NAN;
