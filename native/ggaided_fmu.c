@@ -38,6 +38,7 @@ typedef char gg_settings_are_the_parameters[GGAIDED_VR_st_sigma - GGAIDED_VR_fil
  * before initialization). */
 typedef struct {
     int out_stale;              /* initialization mode: outputs to recompute */
+    int out_due;                /* stepped: outputs not yet taken from the navigator */
     gga_state nav;              /* the aided navigator, valid from the end of initialization on */
 } core;
 #define CORE(g) ((core *)(g)->core)
@@ -141,6 +142,7 @@ static void defaults(gg_instance *g)
 {
     memset(&CORE(g)->nav, 0, sizeof CORE(g)->nav);
     CORE(g)->out_stale = 1;
+    CORE(g)->out_due = 0;
 }
 
 static void changed(gg_instance *g, int parameters)
@@ -191,16 +193,22 @@ static gg_status step(gg_instance *g, const char *fn, double t, double h)
         gg_log(g, GG_DISCARD, "%s(t=%s s): %s; step refused, state unchanged", fn, a, why);
         return GG_DISCARD;
     }
-    outputs_of(nav, g->out, NULL, 0);       /* finite: checked by the core */
+    CORE(g)->out_due = 1;     /* the outputs (P's 784 among them) when first read */
     return GG_OK;
 }
 
-/* In initialization mode, outputs follow the parameters set so far. */
+/* The outputs of now: after a step, the navigator's, computed when first read (a host
+ * that does not read them every step does not pay for them); in initialization mode,
+ * those of the parameters set so far. */
 static gg_status outputs(gg_instance *g, const char *fn)
 {
     char why[GG_MESSAGE_SIZE / 2];
     core *c = CORE(g);
     int i;
+    if (c->out_due) {                       /* after a step: finite, checked by the core */
+        outputs_of(&c->nav, g->out, NULL, 0);
+        c->out_due = 0;
+    }
     if (g->mode != GG_INITIALISING || !c->out_stale)
         return GG_OK;
     c->out_stale = 0;
@@ -234,6 +242,7 @@ static gg_status restore(gg_instance *g, const char *fn, const gg_snapshot *s)
     (void)fn;
     c->nav = *NAV_OF(s);
     c->out_stale = 1;
+    c->out_due = 0;
     if (s->mode & GG_RUNNING) {
         outputs_of(&c->nav, g->out, NULL, 0);   /* finite: checked when the state was made */
         c->out_stale = 0;
