@@ -160,6 +160,47 @@ def native_core(duration: float, repeat: int = 3) -> dict:
             "host": "tests/aided_stack.c: gga_step and gga_outputs, no FMU layer"}
 
 
+def fmus_in_one_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
+    """The two GGAidedNavigator FMUs a user deploys, the pythonfmu one and the native FMI
+    2.0 one, driven by the same host loop (ggins.fmi.fmiclient on fmpy): per step, one
+    setReal of the 29 inputs, one setBoolean of the 3 flags, doStep, one getReal of the
+    52 outputs; CPU time per step of this process (pythonfmu runs its slave in it)."""
+    from ggins import INPUT_NAMES
+    from ggins.fmi import fmiclient, variables
+    from ggins.fmi.artifacts import native_fmu
+    from ggins.nav.aiding import AIDING_FLAGS, AIDING_REALS
+    _, run, reals, flags = _inputs(duration)
+    rows = np.column_stack([run.readings[:-1], reals[:-1]])
+    bits = flags[:-1].astype(bool).tolist()
+    outs = variables.AIDED.names("output")
+    out = {}
+    for key, fmu in (("python_fmu", Path(fmu_dir) / f"{MODEL}.fmu"),
+                     ("native_fmu", Path(fmu_dir) / native_fmu(MODEL, 2))):
+        best, last = float("inf"), None
+        for _ in range(repeat):
+            with fmiclient.Slave(fmu, "bench") as s:
+                s.initialise()
+                u, f, y = s.inputs((*INPUT_NAMES, *AIDING_REALS)), s.flags(AIDING_FLAGS), s.outputs(outs)
+                c0 = time.process_time()
+                for k, (row, b) in enumerate(zip(rows, bits)):
+                    u.write(row)
+                    f.write(b)
+                    s.step(k * run.step, run.step)
+                    y.read()
+                best = min(best, time.process_time() - c0)
+                last = y.values.copy()
+        out[key] = {"fmu": str(fmu.relative_to(fmu_dir)), "us_cpu_per_step": 1e6 * best / len(rows),
+                    "last_outputs": last}
+    # The same inputs, the same numbers: the two FMUs agree (else the timing compares
+    # different work).
+    py, nat = out["python_fmu"].pop("last_outputs"), out["native_fmu"].pop("last_outputs")
+    out["largest_relative_difference"] = float(np.max(np.abs(py - nat) / np.maximum(np.abs(py), 1e-300)))
+    out["steps"] = len(rows)
+    out["ratio_python_fmu_over_native_fmu"] = (out["python_fmu"]["us_cpu_per_step"]
+                                               / out["native_fmu"]["us_cpu_per_step"])
+    return out
+
+
 def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
     """Part 1: the Python (numpy's products, then the fixed order) and the native FMU
     in the bare C host, per step, measured in this run, and their ratios."""
@@ -168,7 +209,8 @@ def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
     host = native_bare_host(fmu_dir, duration, repeat)
     with_p = native_bare_host(fmu_dir, duration, repeat, covariance=True)
     core = native_core(duration, repeat)
-    return {"duration_s": duration, "python_in_process": py, "python_fixed_order": fixed,
+    fmus = fmus_in_one_host(fmu_dir, duration, repeat)
+    return {"duration_s": duration, "fmus_in_one_host": fmus, "python_in_process": py, "python_fixed_order": fixed,
             "native_bare_host": host, "native_bare_host_with_P": with_p, "native_core": core,
             "ratio_python_over_native_bare_host": py["us_cpu_per_step"] / host["us_cpu_per_step"],
             "ratio_python_over_native_bare_host_with_P":
@@ -181,6 +223,7 @@ def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
 def summary(doc: dict) -> str:
     """The per-step lines of the table."""
     us = lambda key: doc[key]["us_cpu_per_step"]  # noqa: E731
+    fm = doc["fmus_in_one_host"]
     return (f"aided navigator, {doc['duration_s']:g} s at 100 Hz: Python in process "
             f"{us('python_in_process'):.1f} us CPU/step (in the fixed order "
             f"{us('python_fixed_order'):.1f}: {doc['ratio_fixed_order_over_numpy']:.2f}x), "
@@ -190,7 +233,12 @@ def summary(doc: dict) -> str:
             f"step (ratio {doc['ratio_python_over_native_bare_host_with_P']:.1f}); the C core "
             f"alone, no FMU layer: {us('native_core'):.2f} us CPU/step (ratio "
             f"{doc['ratio_python_over_native_core']:.1f}; the FMU layer "
-            f"{doc['fmu_layer_us_per_step']:.2f} us/step)")
+            f"{doc['fmu_layer_us_per_step']:.2f} us/step)"
+            f"\n  the two FMUs a user deploys in one host (fmpy): pythonfmu GGAidedNavigator "
+            f"{fm['python_fmu']['us_cpu_per_step']:.1f} us CPU/step, native "
+            f"{fm['native_fmu']['us_cpu_per_step']:.2f}: ratio "
+            f"{fm['ratio_python_fmu_over_native_fmu']:.1f} (outputs within "
+            f"{fm['largest_relative_difference']:.1e} of each other)")
 
 
 def consistency(fmu_dir, runs: int, duration: float) -> dict:
