@@ -181,12 +181,3 @@ def test_a_short_monte_carlo_over_the_rough_region(maps):
     assert doc["false_fix"]["runs"] == 0
     assert doc["final"]["drms_over_crlb"] < 1.5
     assert doc["measurements"]["gradient_map"]["accepted"] > 4 * 50
-
-
-def test_map_states_for_the_white_node_error_take_the_spacing_over_the_speed():
-    sc = load("mapnav_flat")
-    g = mn.with_map(sc, "m.nc", SPEC, white_states=True).aiding.gradient_map
-    assert (g.map_error_sigma, g.map_error_tau) == (0.1, 500.0 / 200.0)
-    g = mn.with_map(sc, "m.nc", dataclasses.replace(SPEC, correlated_E=0.3, length=4000.0)).aiding.gradient_map
-    assert (g.map_error_sigma, g.map_error_tau) == (0.3, 20.0)
-    assert mn.with_map(sc, "m.nc", SPEC).aiding.gradient_map.map_error_sigma == 0.0

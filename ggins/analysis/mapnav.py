@@ -24,6 +24,7 @@ magnetic map matching: a Monte-Carlo of aided runs against the Cramér–Rao bou
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -82,9 +83,13 @@ def centre_of(scenario):
                      "centre (lat0_deg, lon0_deg) to put a map on")
 
 
+_CLEAN_MAPS = {}                          # the field sampled without error, per process
+
+
 def map_for(scenario, spec: MapSpec, folder) -> Path:
     """The map file of ``scenario``'s field under ``spec`` in ``folder``: made once, then
-    found again by its name (a hash of the field, the spec and the centre)."""
+    found again by its name (a hash of the field, the spec and the centre). The field
+    is sampled once per process; each error draw (``spec.seed``) is added to it."""
     from ggins.physics import gradient_map as gm
 
     field = gm.AnomalyField.of(scenario.field)
@@ -98,35 +103,108 @@ def map_for(scenario, spec: MapSpec, folder) -> Path:
         return path
     folder.mkdir(parents=True, exist_ok=True)
     lat, lon = gm.grid(lat0, lon0, spec.extent, spec.spacing)
+    clean_key = json.dumps([field.provenance(), lat0, lon0, spec.extent, spec.spacing,
+                            spec.heights], sort_keys=True)
+    if clean_key not in _CLEAN_MAPS:
+        _CLEAN_MAPS[clean_key] = gm.sample(field, lat, lon, spec.heights)
+    clean = _CLEAN_MAPS[clean_key]
     error = gm.MapError(white=spec.white_E * EOTVOS, correlated=spec.correlated_E * EOTVOS,
                         length=spec.length)
-    m = gm.sample(field, lat, lon, spec.heights, error, rng=np.random.default_rng([spec.seed, 0x6D6170]))
+    drawn = error.draw(clean.values.shape[:-1], clean.spacing,
+                       np.random.default_rng([spec.seed, 0x6D6170]))
+    m = dataclasses.replace(clean, values=clean.values + drawn, error=error)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     m.to_netcdf(tmp)
     os.replace(tmp, path)                 # another process making the same map: same bytes
     return path
 
 
-def with_map(scenario, path, spec: MapSpec | None = None, white_states=False):
+def flight_heights(scenario, n=4):
+    """The midpoints of ``n`` equal parts of the heights the trajectory flies between
+    (its h0 to h0 + climb when it has them) [m]: where the map's error is seen (its σ
+    depends on the height between the map's levels)."""
+    tr = scenario.trajectory
+    h0 = float(getattr(tr, "h0", getattr(tr, "h", 0.0)))
+    climb = abs(float(getattr(tr, "climb", 0.0)))
+    return tuple(h0 + climb * (i + 0.5) / n for i in range(n))
+
+
+@functools.lru_cache(maxsize=32)
+def _seen(spacing, heights, flight, step, lat_deg):
+    from ggins.physics.gradient_map import seen_white_error
+    return seen_white_error(spacing, heights, flight, step, lat_deg=lat_deg, tracks=8)
+
+
+@dataclass(frozen=True)
+class MapErrorModel:
+    """The map's error as the filter sees it, one first-order Gauss–Markov state per
+    matched component: sigma_E [E], tau_s [s]; misfit: the largest difference of the
+    fitted autocorrelation a^k from the seen one over the lags (how first-order it is
+    not); seen_sigma_E, rho: the seen white part's σ [E] and its autocorrelation at the
+    update lags 0, 1, …, averaged over the matched components."""
+    sigma_E: float
+    tau_s: float
+    misfit: float
+    seen_sigma_E: float
+    rho: tuple
+
+
+def map_error_model(scenario, spec: MapSpec) -> MapErrorModel | None:
+    """The map-error states of ``scenario`` flown over a map made under ``spec``, derived,
+    not tuned (docs/mapnav.md, "The map error the filter sees"):
+
+    - the white node error σ_w = ``spec.white_E``, through the map's own interpolation,
+      sampled every speed × interval metres along track at the flight's heights
+      (``gradient_map.seen_white_error``, by the interpolation's cardinal weights): its
+      σ_s and the sum of its autocorrelation over the lags, S_w = 1 + 2 Σ ρ_k;
+    - the correlated part σ_c = ``spec.correlated_E`` over ``spec.length`` ℓ, an
+      exponential along track: a_c = e^(−step/ℓ), S_c = (1 + a_c)/(1 − a_c) (the spline
+      passes it nearly unchanged for ℓ ≫ spacing);
+    - one first-order Gauss–Markov process with the same variance σ² = σ_s² + σ_c² and
+      the same zero-frequency power, S = (σ_s² S_w + σ_c² S_c)/σ² = (1 + a)/(1 − a):
+      τ = interval / ln(1/a). What a filter averaging many updates meets is that power.
+
+    None without map error or for a trajectory without a speed."""
+    speed = getattr(scenario.trajectory, "speed", None)
+    g = scenario.aiding.gradient_map if scenario.aiding else None
+    if not speed or g is None or not (spec.white_E > 0 or spec.correlated_E > 0):
+        return None
+    step = float(speed) * g.interval
+    lat0, _ = centre_of(scenario)
+    seen = _seen(float(spec.spacing), tuple(spec.heights), flight_heights(scenario), step, lat0)
+    sigma_s, a_w, _ = seen.first_order(g.components)
+    sigma_s *= spec.white_E
+    pick = [("nn", "ne", "nd", "ee", "ed", "dd").index(c) for c in g.components]
+    rho_w = seen.rho[:, pick].mean(1)
+    S_w = 1.0 + 2.0 * float(rho_w[1:].sum())
+    a_c = math.exp(-step / spec.length)
+    S_c = (1.0 + a_c) / (1.0 - a_c)
+    var = sigma_s**2 + spec.correlated_E**2
+    S = (sigma_s**2 * S_w + spec.correlated_E**2 * S_c) / var
+    a = max(0.0, (S - 1.0) / (S + 1.0))
+    rho = (sigma_s**2 * rho_w + spec.correlated_E**2 * a_c ** np.arange(len(rho_w))) / var
+    misfit = float(np.max(np.abs(rho - a ** np.arange(len(rho)))))
+    tau = g.interval / math.log(1.0 / a) if a > 0 else 0.0
+    return MapErrorModel(math.sqrt(var), tau, misfit, sigma_s, tuple(float(r) for r in rho_w))
+
+
+def with_map(scenario, path, spec: MapSpec | None = None, states=True):
     """The scenario with its ``[aiding.gradient_map]`` reading ``path``; with a ``spec``
-    that has correlated error, its filter carries the map-error states, σ the map's and
-    τ = length / the trajectory's speed (``gradient_map.MapError.along_track``).
-    ``white_states``: the states model the white node error instead, as the spline
-    makes it seen along track: σ = white_E, τ = spacing / speed (nodes 500 m apart are
-    sampled every 200 m, so consecutive updates share most of it)."""
+    that has map error and ``states``, its filter carries the map-error states of
+    ``map_error_model`` (and R then none of the map's error); ``states`` False: the
+    map's white node error in R as if independent per update, its correlated part not
+    modelled (the former model, for comparison; also what a trajectory without a
+    speed, or a seen error without correlation, gets)."""
     a = scenario.aiding
     if a is None or a.gradient_map is None:
         raise ValueError(f"scenario {scenario.name}: no [aiding.gradient_map] section")
-    g = dataclasses.replace(a.gradient_map, path=str(path))
-    if spec is not None and (spec.correlated_E > 0 or white_states):
-        speed = getattr(scenario.trajectory, "speed", None)
-        if not speed:
-            raise ValueError(f"scenario {scenario.name}: map-error states need the "
-                             "trajectory's speed for their τ")
-        sigma, length = ((spec.correlated_E, spec.length) if spec.correlated_E > 0
-                         else (spec.white_E, spec.spacing))
-        g = dataclasses.replace(g, map_error_sigma=sigma, map_error_tau=length / speed)
-    return dataclasses.replace(scenario, aiding=dataclasses.replace(a, gradient_map=g))
+    g = dataclasses.replace(a.gradient_map, path=str(path), map_error_sigma=0.0, map_error_tau=0.0)
+    sc = dataclasses.replace(scenario, aiding=dataclasses.replace(a, gradient_map=g))
+    model = map_error_model(sc, spec) if (spec is not None and states) else None
+    if model is not None and model.tau_s > 0:
+        g = dataclasses.replace(g, map_error_sigma=model.sigma_E, map_error_tau=model.tau_s)
+        sc = dataclasses.replace(sc, aiding=dataclasses.replace(a, gradient_map=g))
+    return sc
 
 
 # ------------------------------------------------------------------------------ the runs
@@ -167,6 +245,8 @@ class MapnavResult:
     counts: dict
     map_spec: MapSpec
     us_per_step: float
+    map_model: MapErrorModel | None = None
+    own_maps: bool = False
 
     @property
     def runs(self):
@@ -216,6 +296,8 @@ class MapnavResult:
             "scenario": self.scenario, "runs": self.runs, "duration_s": float(self.t[-1]),
             "seeds": [int(x) for x in self.seeds],
             "map": dataclasses.asdict(self.map_spec),
+            "map_error_states": None if self.map_model is None else dataclasses.asdict(self.map_model),
+            "own_maps": self.own_maps,
             "us_per_step": self.us_per_step,
             "final": {"drms_m": float(d[-1]), "filter_sigma_drms_m": float(s[-1]),
                       "crlb_drms_m": None if c is None else float(c[-1]),
@@ -242,6 +324,12 @@ class MapnavResult:
                  f"(map {self.map_spec.spacing:g} m nodes, {self.map_spec.white_E:g} E white error"
                  + (f", {self.map_spec.correlated_E:g} E correlated over {self.map_spec.length:g} m"
                     if self.map_spec.correlated_E else "") + ")",
+                 ("map error: " + (f"states σ = {self.map_model.sigma_E:.4g} E, τ = "
+                                   f"{self.map_model.tau_s:.3g} s (seen white σ "
+                                   f"{self.map_model.seen_sigma_E:.4g} E, first-order misfit "
+                                   f"{self.map_model.misfit:.2f})" if self.map_model else
+                                   "the white node error in R, no states")
+                  + ("; each run its own map draw" if self.own_maps else "; one map for all runs")),
                  f"{'t [s]':>8} {'DRMS [m]':>10} {'filter σ [m]':>13} {'CRLB [m]':>10} {'DRMS/CRLB':>10}"]
         for i in _marks(self.t):
             lines.append(f"{self.t[i]:8g} {d[i]:10.3f} {s[i]:13.3f} "
@@ -267,25 +355,38 @@ def _marks(t):
 
 def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_every=None,
                 scheduler=None, n_workers=2, progress=True, with_crlb=True,
-                white_states=False) -> MapnavResult:
+                states=True, own_maps=True) -> MapnavResult:
     """N aided runs of ``scenario`` over its map (made into ``folder``) on dask, seeds
-    1 … N, and the CRLB along its truth (``white_states``: see ``with_map``)."""
+    1 … N, and the CRLB along its truth (``states``: see ``with_map``).
+
+    ``own_maps``: run s flies its own draw of the map's error (``spec`` with seed s), so
+    the ANEES averages over the map error the filter models as it does over the
+    instrument's noise and the start. With one map (False) every run meets the same
+    error along the same track: the runs share a bias, and their ANEES band, which
+    assumes independent runs, does not hold. The CRLB flies ``spec``'s own map."""
     from ggins.analysis.montecarlo import run_tasks
 
     if runs < 2:
         raise ValueError(f"runs must be at least 2, got {runs}")
-    sc = with_map(scenario, map_for(scenario, spec, folder), spec, white_states)
+    sc = with_map(scenario, map_for(scenario, spec, folder), spec, states)
     seeds = np.arange(1, runs + 1)
     every = record_every or max(1, int(round(scenario.record_interval / scenario.step)))
     seconds = float(duration or scenario.duration)
-    out = run_tasks(_task, [(sc, duration, int(s), every) for s in seeds], scheduler=scheduler,
+
+    def of(seed):
+        if not own_maps:
+            return sc
+        own = dataclasses.replace(spec, seed=int(seed))
+        return with_map(scenario, map_for(scenario, own, folder), own, states)
+    out = run_tasks(_task, [(of(s), duration, int(s), every) for s in seeds], scheduler=scheduler,
                     n_workers=n_workers, progress=progress, desc="mapnav",
                     topic=PROGRESS_TOPIC, total=runs * seconds)
     bound = crlb(sc, duration, every)[1] if with_crlb else None
     stack = lambda key: np.array([o[key] for o in out])  # noqa: E731
     return MapnavResult(scenario.name, out[0]["t"], stack("err"), stack("P"), stack("nees"),
                         seeds, bound, cons._add_counts(o["counts"] for o in out), spec,
-                        float(np.mean([o["us_per_step"] for o in out])))
+                        float(np.mean([o["us_per_step"] for o in out])),
+                        map_error_model(sc, spec) if states else None, own_maps)
 
 
 # ------------------------------------------------------------------------------ the CRLB

@@ -2,7 +2,7 @@
 against the CRLB (ggins.analysis.mapnav).
 
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
-                 [--map-correlated E [--map-length M]] [--map-states]
+                 [--map-correlated E [--map-length M]] [--white-map-r] [--one-map]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
                  [--sweep | --acquire M] [--no-progress]
 
@@ -48,9 +48,14 @@ def _parser() -> argparse.ArgumentParser:
                         "Gauss-Markov states in the filter (default none)")
     p.add_argument("--map-length", type=positive_number, metavar="M", default=5000.0,
                    help="its correlation length [m] (default 5000)")
-    p.add_argument("--map-states", action="store_true",
-                   help="map-error Gauss-Markov states for the white node error as the "
-                        "spline spreads it along track (sigma the map's, tau = spacing/speed)")
+    p.add_argument("--white-map-r", action="store_true",
+                   help="the former map-error model, for comparison: the white node error in "
+                        "R as if independent per update, no map-error states (default: "
+                        "states of the error the filter sees, derived from the map's "
+                        "interpolation, spacing, error and the speed)")
+    p.add_argument("--one-map", action="store_true",
+                   help="every run over the same draw of the map's error (default: run s "
+                        "over its own draw, seed s, so ANEES averages over the map error too)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
     p.add_argument("--workers", type=count, default=2, metavar="N",
                    help="LocalCluster workers, at least 1 (default 2)")
@@ -124,7 +129,7 @@ def _main(args) -> int:
         res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
                              scheduler=args.scheduler, n_workers=args.workers,
                              progress=progress, with_crlb=not args.no_crlb,
-                             white_states=args.map_states)
+                             states=not args.white_map_r, own_maps=not args.one_map)
         tell(res.table())
         doc = res.to_json()
         if args.plot:

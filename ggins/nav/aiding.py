@@ -164,10 +164,11 @@ class GradientMapAiding:
     own: ``ggins.nav.measurements.GradientMapMatch``). path: the map's NetCDF file
     (``ggins.physics.gradient_map.load``); interval [s]: one decoded sample is matched
     this often (a whole number of steps); components: the matched NED components;
-    map_error_sigma [E], map_error_tau [s]: the map's spatially correlated error as one
-    first-order Gauss–Markov state per component (as MagNav models its map error),
-    τ = correlation length / speed (``gradient_map.MapError.along_track``); 0: no
-    map-error states (the map's white error is in R either way)."""
+    map_error_sigma [E], map_error_tau [s]: the map's error as the filter sees it along
+    track, one first-order Gauss–Markov state per component (as MagNav models its map
+    error; ``ggins.analysis.mapnav.map_error_model`` derives σ and τ from the map's
+    spacing, error and the speed); the states carry all of the map's error, so R then
+    holds none of it; 0: no map-error states, the map's white node error in R."""
     path: str = ""
     interval: float = 1.0
     components: tuple[str, ...] = ("nn", "ne", "nd", "ee", "ed")

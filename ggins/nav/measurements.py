@@ -174,14 +174,19 @@ class GradientMapMatch(Measurement):
         δy = ∂T/∂(n, e, d) C_ne δr − ([ψ×] T − T [ψ×]) − C_nb (Ω δΩ + δΩ Ω) C_bn
              − C_nb δS C_bn,   δΩ = [δω×], δS the bias of S (BS).
 
-    R = K Σ_S Kᵀ + the map's white error (traceless: its dd is −(nn + ee)), with Σ_S the
-    covariance of the decoded S (``from_instrument``: the reading noise through the
-    decoding) and K the rotation of S's components to T_n's (``covariance``: R depends
-    on the attitude unless Σ_S is isotropic, as it is for equal noise on the 18 channels).
-    No update outside the map (``outside``). The map's correlated error is not in R:
-    with a ``MAP`` block in the layout (``ggins.nav.aided.filter_layout``), one
-    Gauss–Markov state per component, map minus truth, enters y with H = I
-    (``gradient_map.MapError.along_track`` gives its σ and τ).
+    R = K Σ_S Kᵀ + the map's error, with Σ_S the covariance of the decoded S
+    (``from_instrument``: the reading noise through the decoding) and K the rotation of
+    S's components to T_n's (``covariance``: R depends on the attitude unless Σ_S is
+    isotropic, as it is for equal noise on the 18 channels). No update outside the map
+    (``outside``). The map's error enters one of two ways:
+    - with a ``MAP`` block in the layout (``ggins.nav.aided.filter_layout``), one
+      Gauss–Markov state per component, map minus truth, enters y with H = I, and it
+      carries all of the map's error as the filter sees it (its σ and τ:
+      ``ggins.analysis.mapnav.map_error_model``, from the interpolation of the map's
+      white node error, ``gradient_map.seen_white_error``, and its correlated part);
+      R then holds the instrument's noise only, so no error is counted twice;
+    - without one, R adds the map's white node error as if independent per update
+      (traceless: its dd is −(nn + ee)).
     """
 
     name, size, unit = "gradient_map", 6, "s⁻²"
@@ -201,7 +206,7 @@ class GradientMapMatch(Measurement):
                              f"component ({len(components)})")
         self._pick = [COMPONENTS.index(c) for c in self.components]
         self.S_covariance = S_covariance
-        w = gradient_map.error.white ** 2
+        w = 0.0 if "MAP" in self.layout else gradient_map.error.white ** 2
         W = np.diag([w, w, w, w, w, 2 * w])                 # nn ne nd ee ed dd = −(nn + ee)
         W[0, 5] = W[5, 0] = W[3, 5] = W[5, 3] = -w
         self._map_white = W[np.ix_(self._pick, self._pick)]

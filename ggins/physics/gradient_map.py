@@ -162,6 +162,98 @@ class MapError:
         return e
 
 
+@dataclass(frozen=True)
+class SeenError:
+    """The map's white node error as a filter sees it along a straight track: sampled
+    every ``step`` [m] through the map's own interpolation (``seen_white_error``).
+    sigma (6,) [s⁻²]: its steady σ per component (``COMPONENTS`` order), averaged over
+    where the samples fall in a grid cell and over headings; rho (n_lags, 6): its
+    autocorrelation at lags 0, 1, … samples, per component."""
+    step: float
+    sigma: np.ndarray
+    rho: np.ndarray
+
+    def first_order(self, components=("nn", "ne", "nd", "ee", "ed")):
+        """(σ [s⁻²], a, misfit): the first-order Gauss–Markov sequence, x_k+1 = a x_k + w,
+        that has the same variance and the same sum of its autocorrelation over all
+        lags, S = 1 + 2 Σ_k≥1 ρ_k = (1 + a)/(1 − a), as the seen error, over
+        ``components`` (RMS σ, mean ρ). S sets the zero-frequency power of the sampled
+        error, which is what a filter averaging many updates meets; a single sample
+        keeps its variance. misfit: the largest |ρ_k − a^k|, how far the shapes differ.
+        a = 0 (white) when the correlations sum to nothing or less."""
+        pick = [COMPONENTS.index(c) for c in components]
+        sigma = float(np.sqrt(np.mean(self.sigma[pick] ** 2)))
+        rho = self.rho[:, pick].mean(1)
+        S = 1.0 + 2.0 * float(rho[1:].sum())
+        a = max(0.0, (S - 1.0) / (S + 1.0))
+        misfit = float(np.max(np.abs(rho - a ** np.arange(len(rho)))))
+        return sigma, a, misfit
+
+
+def seen_white_error(spacing, heights, flight_heights, step, lat_deg=45.0, lags=12,
+                     tracks=16, window=3) -> SeenError:
+    """The white map error of σ = 1 per node and component (``MapError.draw``: dd is
+    −(nn + ee)) as the map's interpolation (``GradientMap.anomaly_values``: bicubic
+    splines in (lat, lon), the cubic Hermite in height) spreads it, sampled every
+    ``step`` [m] along straight tracks at ``flight_heights`` [m] of a map with nodes
+    ``spacing`` [m] apart at ``heights`` [m]; scale by the map's white σ.
+
+    By its cardinal weights, not by drawing maps: the interpolation is linear in the
+    node values, so the error at p is Σ_j g(p − x_j) ξ_j, with g the interpolated
+    map of a unit value at one node (one such map per height and independent
+    component, ξ independent), and its covariance between p and q is
+    Σ_j g(p − x_j) g(q − x_j)ᵀ, summed over the nodes within ``window`` of p (the
+    cubic spline's cardinal weights fall as (2 − √3)^k = 0.27^k per node). Averaged
+    over ``tracks`` start points in a cell and headings (a Halton sequence)."""
+    heights = np.atleast_1d(np.asarray(heights, float))
+    flight_heights = np.atleast_1d(np.asarray(flight_heights, float))
+    if not (spacing > 0 and step > 0 and lags >= 1 and tracks >= 1 and window >= 1):
+        raise ValueError("seen_white_error: need spacing > 0, step > 0 [m], lags, tracks, "
+                         "window >= 1")
+    reach = window + int(math.ceil(lags * step / spacing)) + 4     # nodes either side
+    lat, lon = grid(lat_deg, 0.0, 2 * reach * spacing, spacing)
+    centre = np.array([math.radians(lat[reach]), math.radians(lon[reach])])
+    impulses = []                              # one map per height and independent component
+    for i in range(len(heights)):
+        for k in (0, 1, 2, 3, 4):
+            v = np.zeros((len(heights), len(lat), len(lon), 6))
+            v[i, reach, reach, k] = EOTVOS
+            if k in (0, 3):
+                v[i, reach, reach, 5] = -EOTVOS
+            impulses.append(GradientMap(lat, lon, heights, v))
+    M, N = radii(centre[0])
+    per_metre = np.array([1.0 / M, 1.0 / (N * math.cos(centre[0]))])
+    j = np.arange(-window, window + 1) * spacing
+    nodes = np.stack(np.meshgrid(j, j, indexing="ij"), -1).reshape(-1, 2)   # (J, 2) N, E
+    cov = np.zeros((lags + 1, 6))
+    for t in range(tracks):
+        u, w, f = _halton(t + 1, 2), _halton(t + 1, 3), _halton(t + 1, 5)
+        start = np.array([u, w]) * spacing                         # within a cell
+        heading = f * math.pi / 4                                  # the grid's symmetry
+        along = np.arange(lags + 1)[:, None] * step * np.array([math.cos(heading), math.sin(heading)])
+        p = start + along                                          # (L, 2)
+        rel = p[:, None, :] - nodes[None, :, :] - np.round(start / spacing) * spacing
+        la = centre[0] + rel[..., 0] * per_metre[0]
+        lo = centre[1] + rel[..., 1] * per_metre[1]
+        for hf in flight_heights:
+            for imp in impulses:
+                g = imp.anomaly_values(la.ravel(), lo.ravel(), np.full(la.size, hf))
+                g = g.reshape(la.shape + (6,)) / EOTVOS           # (L, J, 6)
+                cov += np.einsum("jc,ljc->lc", g[0], g)
+    cov /= tracks * len(flight_heights)
+    return SeenError(float(step), np.sqrt(cov[0]), cov / cov[0])
+
+
+def _halton(i, base):
+    """The i-th element of the van der Corput sequence in ``base``, in [0, 1)."""
+    x, f = 0.0, 1.0 / base
+    while i > 0:
+        i, r = divmod(i, base)
+        x += r * f
+        f /= base
+    return x
+
+
 # ------------------------------------------------------------------------------ map
 @dataclass(frozen=True)
 class GradientMap:
