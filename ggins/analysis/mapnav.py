@@ -38,6 +38,7 @@ from ggins.analysis import consistency as cons
 from ggins.nav import error_model as em
 from ggins.nav import kalman
 from ggins.physics.earth import C_en
+from ggins.physics.trajectory import Trajectory
 
 EOTVOS = 1e-9
 #: The horizontal error leaving this many σ (Mahalanobis, 2 states) is a false fix.
@@ -120,13 +121,12 @@ def map_for(scenario, spec: MapSpec, folder) -> Path:
 
 
 def flight_heights(scenario, n=4):
-    """The midpoints of ``n`` equal parts of the heights the trajectory flies between
-    (its h0 to h0 + climb when it has them) [m]: where the map's error is seen (its σ
+    """The heights [m] at the midpoints of ``n`` equal parts of the distribution of the
+    truth's height over the flight (65 samples): where the map's error is seen (its σ
     depends on the height between the map's levels)."""
-    tr = scenario.trajectory
-    h0 = float(getattr(tr, "h0", getattr(tr, "h", 0.0)))
-    climb = abs(float(getattr(tr, "climb", 0.0)))
-    return tuple(h0 + climb * (i + 0.5) / n for i in range(n))
+    t = np.linspace(0.0, scenario.duration, 65)
+    h = np.sort(scenario.truth(scenario.step).sample(t)[1][:, 18])
+    return tuple(float(v) for v in np.quantile(h, (np.arange(n) + 0.5) / n).round(1))
 
 
 @functools.lru_cache(maxsize=32)
@@ -247,6 +247,7 @@ class MapnavResult:
     us_per_step: float
     map_model: MapErrorModel | None = None
     own_maps: bool = False
+    fixes: list | None = None
 
     @property
     def runs(self):
@@ -316,6 +317,8 @@ class MapnavResult:
                        "crlb_drms_m": None if c is None else [float(c[i]) for i in marks]},
             "measurements": {n: {"accepted": int(a), "refused": int(r)}
                              for n, (a, r) in self.counts.items()},
+            "acquisition": None if self.fixes is None else {
+                "summary": _fixes_summary(self.fixes), "runs": self.fixes},
         }
 
     def table(self) -> str:
@@ -338,6 +341,8 @@ class MapnavResult:
         for name, (m, f, (lo, hi), dof) in self._anees().items():
             lines.append(f"  {name:>10} ({dof} states): {m:.3f}, band [{lo:.3f}, {hi:.3f}], "
                          f"{100 * f:.1f} % of epochs in band")
+        if self.fixes is not None:
+            lines.append(_fixes_line(self.fixes))
         ff = self.false_fixes()
         lines.append(f"false fixes (horizontal error beyond {FALSE_FIX_SIGMA:g}σ): {int(ff.sum())} "
                      f"of {self.runs}" + (f", seeds {list(map(int, self.seeds[ff]))}" if ff.any() else ""))
@@ -345,6 +350,34 @@ class MapnavResult:
                      f"{np.linalg.norm(self.err, axis=-1).max():.3f} m")
         lines.append(f"measurements accepted/refused: {self.counts}")
         return "\n".join(lines)
+
+
+def _fixes_summary(fixes) -> dict:
+    """Counts of an acquisition's outcomes: fixes, refusals (honest: "fits nowhere",
+    "two fits"), wrong locks (a fix whose error left is beyond FALSE_FIX_SIGMA of its
+    own σ: a false fix), and what a match costs."""
+    ok = [f for f in fixes if f["ok"]]
+    wrong = [f for f in ok if f["mahalanobis"] > FALSE_FIX_SIGMA]
+    return {"runs": len(fixes), "fixes": len(ok), "refused": len(fixes) - len(ok),
+            "refusals": sorted({f["why"].split(":")[0] for f in fixes if not f["ok"]}),
+            "wrong_locks": len(wrong), "wrong_lock_seeds": [f["seed"] for f in wrong],
+            "max_left_m": max((f["left_m"] for f in ok), default=None),
+            "rms_sigma_m": (math.sqrt(np.mean([f["sigma_m"] ** 2 for f in ok])) if ok else None),
+            "max_mahalanobis": max((f["mahalanobis"] for f in ok), default=None),
+            "evaluations_per_match": fixes[0]["evaluations"] if fixes else 0,
+            "cpu_s_per_run_mean": float(np.mean([f["cpu_s"] for f in fixes])) if fixes else 0.0}
+
+
+def _fixes_line(fixes) -> str:
+    s = _fixes_summary(fixes)
+    line = (f"acquisition: {s['fixes']} fixes of {s['runs']}, {s['refused']} refused "
+            f"{s['refusals'] or ''}, {s['wrong_locks']} wrong locks (error left beyond "
+            f"{FALSE_FIX_SIGMA:g}σ of the fix)")
+    if s["fixes"]:
+        line += (f"; error left ≤ {s['max_left_m']:.2f} m, fix σ RMS {s['rms_sigma_m']:.2f} m, "
+                 f"largest error/σ {s['max_mahalanobis']:.2f}")
+    return line + (f"; {s['evaluations_per_match']} map evaluations and "
+                   f"{s['cpu_s_per_run_mean']:.1f} CPU s per match (profile flight included)")
 
 
 def _marks(t):
@@ -355,7 +388,7 @@ def _marks(t):
 
 def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_every=None,
                 scheduler=None, n_workers=2, progress=True, with_crlb=True,
-                states=True, own_maps=True) -> MapnavResult:
+                states=True, own_maps=True, acquire=None, profile=60.0) -> MapnavResult:
     """N aided runs of ``scenario`` over its map (made into ``folder``) on dask, seeds
     1 … N, and the CRLB along its truth (``states``: see ``with_map``).
 
@@ -363,7 +396,13 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
     the ANEES averages over the map error the filter models as it does over the
     instrument's noise and the start. With one map (False) every run meets the same
     error along the same track: the runs share a bias, and their ANEES band, which
-    assumes independent runs, does not hold. The CRLB flies ``spec``'s own map."""
+    assumes independent runs, does not hold. The CRLB flies ``spec``'s own map.
+
+    ``acquire`` [m]: every run starts that far off horizontally and first matches a
+    ``profile`` [s] long profile (``acquire_one``); on a fix its EKF starts at the
+    profile's end from the fix with the fix's σ (``after_fix``), and the statistics are
+    those of the runs with a fix, from then on; a refused match is counted, not run on.
+    The CRLB then starts with the RMS of the fixes' σ."""
     from ggins.analysis.montecarlo import run_tasks
 
     if runs < 2:
@@ -372,21 +411,44 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
     seeds = np.arange(1, runs + 1)
     every = record_every or max(1, int(round(scenario.record_interval / scenario.step)))
     seconds = float(duration or scenario.duration)
+    if acquire is not None and not 0 < profile < seconds:
+        raise ValueError(f"the profile ({profile:g} s) must be shorter than the run ({seconds:g} s)")
 
     def of(seed):
         if not own_maps:
             return sc
         own = dataclasses.replace(spec, seed=int(seed))
         return with_map(scenario, map_for(scenario, own, folder), own, states)
-    out = run_tasks(_task, [(of(s), duration, int(s), every) for s in seeds], scheduler=scheduler,
-                    n_workers=n_workers, progress=progress, desc="mapnav",
-                    topic=PROGRESS_TOPIC, total=runs * seconds)
-    bound = crlb(sc, duration, every)[1] if with_crlb else None
+    if acquire is None:
+        tasks = [(of(s), duration, int(s), every) for s in seeds]
+        out = run_tasks(_task, tasks, scheduler=scheduler, n_workers=n_workers, progress=progress,
+                        desc="mapnav", topic=PROGRESS_TOPIC, total=runs * seconds)
+        fixes, t0 = None, 0.0
+    else:
+        tasks = [(of(s), spec, seconds, int(s), every, float(acquire), float(profile)) for s in seeds]
+        out = run_tasks(_acquired_task, tasks, scheduler=scheduler, n_workers=n_workers,
+                        progress=progress, desc="mapnav", topic=PROGRESS_TOPIC,
+                        total=runs * (seconds - profile))
+        fixes, t0 = [o["fix"] for o in out], float(profile)
+        out = [o for o in out if "t" in o]
+        if len(out) < 2:
+            raise ValueError(f"acquisition: {len(out)} of {runs} runs found a fix; the "
+                             "statistics need 2 ("
+                             + "; ".join(sorted({f['why'] for f in fixes if not f['ok']})) + ")")
+    bound = None
+    if with_crlb:
+        csc = sc
+        if fixes is not None:
+            sigma = math.sqrt(np.mean([f["sigma_m"] ** 2 for f in fixes if f["ok"]]))
+            csc = after_fix(sc, spec, {"sigma_m": sigma, "left_ne_m": [0.0, 0.0]}, 0, t0)
+        bound = crlb(csc, seconds - t0, every)[1]
     stack = lambda key: np.array([o[key] for o in out])  # noqa: E731
+    ran = np.array([int(s) for s, o in zip(seeds, out)]) if fixes is None else \
+        np.array([f["seed"] for f in fixes if f["ok"]])
     return MapnavResult(scenario.name, out[0]["t"], stack("err"), stack("P"), stack("nees"),
-                        seeds, bound, cons._add_counts(o["counts"] for o in out), spec,
+                        ran, bound, cons._add_counts(o["counts"] for o in out), spec,
                         float(np.mean([o["us_per_step"] for o in out])),
-                        map_error_model(sc, spec) if states else None, own_maps)
+                        map_error_model(sc, spec) if states else None, own_maps, fixes)
 
 
 # ------------------------------------------------------------------------------ the CRLB
@@ -565,63 +627,157 @@ def sweep_table(doc) -> str:
 
 
 # ------------------------------------------------------------------------ acquisition
-def acquire(scenario, seeds, folder, spec=MapSpec(), error=1000.0, seconds=60.0,
-            radius=1500.0, step=100.0):
-    """The batch profile match (``ggins.nav.acquisition``) from a horizontal start error
-    of ``error`` [m] in a direction drawn from each seed: ``seconds`` of free-inertial
-    flight from the wrong start, one measured gradient per ``[aiding.gradient_map]``
-    interval, matched over ±``radius`` at ``step``. Returns one dict per seed: the start
-    error and the fix's (N, E) [m], the error left, ok/why, evaluations and seconds."""
-    from ggins.nav.acquisition import profile_match
+def _profile(sc, seed, error, seconds):
+    """The acquisition's profile of one run: ``seconds`` of free-inertial flight (the
+    run's own reading noise) from a start ``error`` [m] off horizontally, in a
+    direction drawn from ``seed``. Returns (lat, lon, h (n,), T_e (n, 3, 3), the true
+    offset (N, E) [m] at the profile's first point, σ_S [s⁻²] of one decoded sample)."""
     from ggins.nav.navigator import Navigator
     from ggins.physics.earth import ecef_to_geodetic
-    from ggins.physics.gradient_map import load
     from ggins.physics.rotation import skew
     from ggins.physics.truth import TruthStream
 
-    sc = with_map(scenario, map_for(scenario, spec, folder), spec)
-    gmap = load(sc.aiding.gradient_map.path)
     h, grad = sc.step, sc.gradiometer
+    grad = dataclasses.replace(grad, errors=dataclasses.replace(
+        grad.errors, seed=grad.errors.seed + 7919 * int(seed) + 1))
+    sc = dataclasses.replace(sc, gradiometer=grad)
     every = int(round(sc.aiding.gradient_map.interval / h))
-    n = int(round(seconds / h))
     stream = TruthStream(sc.truth(h), 0.0, h)
     s0 = stream.at(0)[1]
     C0 = C_en(s0[16], s0[17])
     probe = Navigator(grad.L, sc.omega_e, s0[0:3], s0[3:6], s0[6:9], s0[9:12], s0[12:16])
     D = em.decoding_matrix(probe)
     sigma_S = math.sqrt(np.mean(np.diag(em.noise_intensity(probe, grad.errors.noise_psd)[3:9, 3:9])) / h)
-    sigma = math.hypot(sigma_S, gmap.error.white)
-    out = []
-    for seed in seeds:
-        angle = np.random.default_rng([int(seed), 0x61637121]).uniform(0.0, 2 * math.pi)
-        d_ne = error * np.array([math.cos(angle), math.sin(angle)])
-        nav = Navigator(grad.L, sc.omega_e, s0[0:3] + C0[:, :2] @ d_ne, s0[3:6], s0[6:9],
-                        s0[9:12], s0[12:16])
-        pos, T_e = [], []
-        for k in range(n):
-            readings = stream.at(k)[0]
-            if k % every == 0 and k >= every:
-                x = nav.get_state().report
-                W = skew(np.asarray(x[0:3]))
-                S = np.asarray(D @ readings)[3:9]
-                Sm = np.array([[S[0], S[3], S[4]], [S[3], S[1], S[5]], [S[4], S[5], S[2]]])
-                C = em.dcm(x[3:7])
-                pos.append(x[7:10])
-                T_e.append(C @ (Sm + W @ W) @ C.T)      # eq. 7: T = A + Ω² + Ω̇, sym part
-            nav.step(readings.tolist(), h)
-        lat, lon, hh = ecef_to_geodetic(np.array(pos))
-        fix = profile_match(gmap, lat, lon, hh, np.array(T_e), sigma,
-                            sc.aiding.gradient_map.components, radius=radius, step=step)
-        # the offset is on the N, E axes at the profile's first point: compare there
-        Cp = C_en(lat[0], lon[0])[:, :2]
-        true = Cp.T @ (C0[:, :2] @ d_ne)
-        out.append({"seed": int(seed), "start_error_ne_m": [float(v) for v in true],
-                    "fix_ne_m": [float(v) for v in fix.offset],
-                    "left_m": float(np.linalg.norm(fix.offset - true)), "ok": fix.ok,
-                    "why": fix.why, "cost": fix.cost, "expected": fix.expected,
-                    "runner_up": fix.runner_up, "evaluations": fix.evaluations,
-                    "seconds": fix.seconds})
-    return out
+    angle = np.random.default_rng([int(seed), 0x61637121]).uniform(0.0, 2 * math.pi)
+    d_ne = error * np.array([math.cos(angle), math.sin(angle)])
+    nav = Navigator(grad.L, sc.omega_e, s0[0:3] + C0[:, :2] @ d_ne, s0[3:6], s0[6:9],
+                    s0[9:12], s0[12:16])
+    pos, T_e = [], []
+    for k in range(int(round(seconds / h))):
+        readings = stream.at(k)[0]
+        if k % every == 0 and k >= every:
+            x = nav.get_state().report
+            W = skew(np.asarray(x[0:3]))
+            S = np.asarray(D @ readings)[3:9]
+            Sm = np.array([[S[0], S[3], S[4]], [S[3], S[1], S[5]], [S[4], S[5], S[2]]])
+            C = em.dcm(x[3:7])
+            pos.append(x[7:10])
+            T_e.append(C @ (Sm + W @ W) @ C.T)      # eq. 7: T = A + Ω² + Ω̇, sym part
+        nav.step(readings.tolist(), h)
+    lat, lon, hh = ecef_to_geodetic(np.array(pos))
+    Cp = C_en(lat[0], lon[0])[:, :2]
+    return lat, lon, hh, np.array(T_e), Cp.T @ (C0[:, :2] @ d_ne), sigma_S
+
+
+def profile_sigma(sc, spec, sigma_S):
+    """σ [s⁻²] per component of the profile match's J: one decoded sample's σ_S and the
+    map's error as it is seen, at its zero-frequency power (``map_error_model``: σ² S,
+    S = (1 + a)/(1 − a), a = e^(−interval/τ)), since the profile's samples share it;
+    the white node σ without the model."""
+    model = map_error_model(sc, spec)
+    if model is None or model.tau_s == 0:
+        return math.hypot(sigma_S, spec.white_E * EOTVOS)
+    a = math.exp(-sc.aiding.gradient_map.interval / model.tau_s)
+    return math.sqrt(sigma_S**2 + (model.sigma_E * EOTVOS) ** 2 * (1 + a) / (1 - a))
+
+
+def acquire_one(sc, spec, gmap, seed, error=1000.0, seconds=60.0, radius=1500.0, step=100.0):
+    """One run's batch profile match (``ggins.nav.acquisition``) from a horizontal start
+    error of ``error`` [m] (``_profile``), over ±``radius`` at ``step``. Returns a
+    dict: the start error and the fix's (N, E) [m], the error left, the fix's σ
+    (major axis) and Mahalanobis distance of the error left under its covariance,
+    ok/why, cost, evaluations and seconds."""
+    from ggins.nav.acquisition import profile_match
+
+    import time
+    cpu = time.process_time()
+    lat, lon, hh, T_e, true, sigma_S = _profile(sc, seed, error, seconds)
+    fix = profile_match(gmap, lat, lon, hh, T_e, profile_sigma(sc, spec, sigma_S),
+                        sc.aiding.gradient_map.components, radius=radius, step=step)
+    left = true - fix.offset                      # navigated minus true, after the fix
+    return {"seed": int(seed), "start_error_ne_m": [float(v) for v in true],
+            "fix_ne_m": [float(v) for v in fix.offset], "left_ne_m": [float(v) for v in left],
+            "left_m": float(np.linalg.norm(left)), "sigma_m": fix.sigma(),
+            "mahalanobis": float(math.sqrt(left @ np.linalg.solve(fix.covariance, left))),
+            "ok": fix.ok, "why": fix.why, "cost": fix.cost, "expected": fix.expected,
+            "runner_up": fix.runner_up, "evaluations": fix.evaluations,
+            "seconds": fix.seconds, "cpu_s": time.process_time() - cpu}
+
+
+def acquire(scenario, seeds, folder, spec=MapSpec(), error=1000.0, seconds=60.0,
+            radius=1500.0, step=100.0):
+    """``acquire_one`` for each seed over ``spec``'s map: the fixes alone, no EKF."""
+    from ggins.physics.gradient_map import load
+
+    sc = with_map(scenario, map_for(scenario, spec, folder), spec)
+    gmap = load(sc.aiding.gradient_map.path)
+    return [acquire_one(sc, spec, gmap, seed, error, seconds, radius, step) for seed in seeds]
+
+
+@dataclass(frozen=True)
+class Later(Trajectory):
+    """A trajectory flown from ``t0`` [s] on: the EKF's after the acquisition's profile
+    (its attributes are the inner trajectory's)."""
+    inner: Trajectory
+    t0: float
+
+    @property
+    def ellipsoid(self):
+        return self.inner.ellipsoid
+
+    def path(self, t):
+        return self.inner.path(t + self.t0)
+
+    def __getattr__(self, name):
+        if name in ("inner", "t0") or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.inner, name)
+
+
+def after_fix(sc, spec, fix, seed, seconds):
+    """The scenario of run ``seed``'s EKF after a fix: flown from the profile's end
+    (``Later``), its filter's σ_r the fix's σ (major axis, every axis), its start error
+    the fix's error left horizontally and drawn from the filter's prior otherwise
+    (down, velocity, gravity, attitude, rate: the scenario's σ; the profile's own drift
+    is not carried), and its own noise seeds."""
+    from ggins.master.scenario import InitialErrors
+    from ggins.nav.aided import initial_covariance
+    from ggins.nav.navigator import Navigator
+
+    a = sc.aiding
+    sc = dataclasses.replace(sc, trajectory=Later(sc.trajectory, float(seconds)),
+                             duration=sc.duration - seconds,
+                             aiding=dataclasses.replace(a, filter=dataclasses.replace(
+                                 a.filter, sigma_r=fix["sigma_m"]), seed=a.seed + 104729 * int(seed)))
+    grad = sc.gradiometer
+    sc = dataclasses.replace(sc, gradiometer=dataclasses.replace(grad, errors=dataclasses.replace(
+        grad.errors, seed=grad.errors.seed + 7919 * int(seed))))
+    s0 = sc.truth(sc.step).sample(np.array([0.0]))[1][0]
+    probe = Navigator(grad.L, sc.omega_e, s0[0:3], s0[3:6], s0[6:9], s0[9:12], s0[12:16])
+    P0 = initial_covariance(probe, sc.aiding)[:em.N_NAV, :em.N_NAV]
+    e = np.random.default_rng([int(seed), 0x61696465]).multivariate_normal(np.zeros(em.N_NAV), P0)
+    C = C_en(s0[16], s0[17])
+    dr = C[:, :2] @ np.asarray(fix["left_ne_m"]) + C[:, 2] * (C[:, 2] @ e[em.DR])
+    ie = InitialErrors(tuple(dr), tuple(e[em.DV]), tuple(e[em.DG]), tuple(e[em.DW]),
+                       tuple(em.dcm(s0[12:16]).T @ e[em.PHI]))
+    return dataclasses.replace(sc, initial_errors=ie)
+
+
+def _acquired_task(scenario, spec, duration, seed, record_every, error, seconds):
+    """One Monte-Carlo run from a large start error: the profile match, then (on a fix)
+    the EKF from it (``after_fix``). A refused match ends the run there."""
+    from ggins.physics.gradient_map import load
+
+    fix = acquire_one(scenario, spec, load(scenario.aiding.gradient_map.path), seed, error, seconds)
+    if not fix["ok"]:
+        return dict(fix=fix)
+    sc = after_fix(scenario, spec, fix, seed, seconds)
+    r = cons.run(sc, duration=duration - seconds, record_every=record_every,
+                 log=lambda msg: None, progress=cons._report_progress)
+    e, P = horizontal(r)
+    return dict(fix=fix, t=r.t + seconds, err=e, P=P,
+                nees=np.stack([r.nees(b) for b in cons.BLOCKS], -1),
+                counts=r.counts, us_per_step=r.us_per_step)
 
 
 def acquire_table(rows, name, error, seconds) -> str:

@@ -4,7 +4,7 @@ against the CRLB (ggins.analysis.mapnav).
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
                  [--map-correlated E [--map-length M]] [--white-map-r] [--one-map]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
-                 [--sweep | --acquire M] [--no-progress]
+                 [--sweep | --acquire M [--profile S] [--fix-only]] [--no-progress]
 
 Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
 with one line, before any run.
@@ -64,8 +64,13 @@ def _parser() -> argparse.ArgumentParser:
                    "('-': standard output, the table then going to standard error)")
     p.add_argument("--sweep", action="store_true", help="the sensor-noise x map-error table")
     p.add_argument("--acquire", type=positive_number, metavar="M", default=None,
-                   help="instead: the batch profile match from a horizontal start error of "
-                        "M metres, --runs seeds, over --duration seconds (default 60)")
+                   help="every run starts M metres off horizontally: the batch profile match "
+                        "over the first --profile seconds, then the EKF from the fix with its "
+                        "own sigma; the statistics over the runs with a fix")
+    p.add_argument("--profile", type=positive_number, metavar="S", default=60.0,
+                   help="the acquisition's profile [s] (default 60)")
+    p.add_argument("--fix-only", action="store_true",
+                   help="with --acquire: the fixes alone, no EKF (over --profile seconds)")
     p.add_argument("--no-crlb", action="store_true", help="skip the CRLB pass")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -115,12 +120,18 @@ def _main(args) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
     spec = mn.MapSpec(white_E=args.map_error, correlated_E=args.map_correlated or 0.0,
                       length=args.map_length)
-    if args.acquire is not None:
+    if args.fix_only and args.acquire is None:
+        raise UsageError("--fix-only needs --acquire M")
+    if args.acquire is not None and args.sweep:
+        raise UsageError("--acquire and --sweep: one at a time")
+    if args.acquire is not None and not args.fix_only and args.profile >= sc.duration:
+        raise UsageError(f"--profile {args.profile:g} s: shorter than the run ({sc.duration:g} s)")
+    if args.fix_only:
         rows = mn.acquire(sc, range(1, args.runs + 1), args.maps, spec, error=args.acquire,
-                          seconds=args.duration or 60.0)
-        tell(mn.acquire_table(rows, sc.name, args.acquire, args.duration or 60.0))
+                          seconds=args.profile)
+        tell(mn.acquire_table(rows, sc.name, args.acquire, args.profile))
         doc = {"scenario": sc.name, "start_error_m": args.acquire,
-               "profile_s": args.duration or 60.0, "runs": rows}
+               "profile_s": args.profile, "runs": rows}
     elif args.sweep:
         doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
                        scheduler=args.scheduler, n_workers=args.workers, progress=progress)
@@ -129,7 +140,8 @@ def _main(args) -> int:
         res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
                              scheduler=args.scheduler, n_workers=args.workers,
                              progress=progress, with_crlb=not args.no_crlb,
-                             states=not args.white_map_r, own_maps=not args.one_map)
+                             states=not args.white_map_r, own_maps=not args.one_map,
+                             acquire=args.acquire, profile=args.profile)
         tell(res.table())
         doc = res.to_json()
         if args.plot:

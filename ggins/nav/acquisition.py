@@ -47,7 +47,10 @@ class Fix:
     """A profile match's result. offset (2,) [m]: d̂ on N, E axes at the profile's
     first point (navigated minus true); cost: J(d̂); expected: its χ² mean n·m;
     runner_up: the smallest J further than ``separation`` from d̂ (inf if none); ok,
-    why: whether the fix can be used; evaluations: map evaluations; seconds: wall time."""
+    why: whether the fix can be used; evaluations: map evaluations; seconds: wall time;
+    covariance (2, 2) [m²]: the fix's own, 2 A⁻¹ with A the Hessian of J at d̂ (J is a
+    χ², so ½ A is the Fisher information of the profile), from a quadratic fitted to J
+    over the refinement nodes within 2 steps of the best, whose minimum is d̂."""
     offset: np.ndarray
     cost: float
     expected: float
@@ -56,6 +59,11 @@ class Fix:
     why: str
     evaluations: int
     seconds: float
+    covariance: np.ndarray = None
+
+    def sigma(self):
+        """The fix's largest 1σ [m] (the major axis of its covariance)."""
+        return float(math.sqrt(max(np.linalg.eigvalsh(self.covariance))))
 
 
 def profile_match(gmap, lat, lon, h, T_e, sigma, components=("nn", "ne", "nd", "ee", "ed"),
@@ -112,6 +120,7 @@ def profile_match(gmap, lat, lon, h, T_e, sigma, components=("nn", "ne", "nd", "
     fn, fe = grid(gn[best], ge[best], step, step / 10.0)                    # the refinement
     Jf = cost(fn, fe)
     i = int(np.argmin(Jf))
+    offset, covariance = _quadratic(fn, fe, Jf, i, step / 10.0)
     expected = float(len(lat) * len(pick))
     ok, why = True, "a unique fit"
     if Jf[i] > misfit * expected:
@@ -120,5 +129,22 @@ def profile_match(gmap, lat, lon, h, T_e, sigma, components=("nn", "ne", "nd", "
     elif runner_up - Jf[i] < ambiguity:
         ok, why = False, (f"two fits: J = {Jf[i]:.4g} and {runner_up:.4g} more than "
                           f"{separation:g} m apart (a flat or repetitive map)")
-    return Fix(np.array([fn[i], fe[i]]), float(Jf[i]), expected, runner_up, ok, why,
-               evaluations, time.perf_counter() - t0)
+    return Fix(offset, float(Jf[i]), expected, runner_up, ok, why,
+               evaluations, time.perf_counter() - t0, covariance)
+
+
+def _quadratic(gn, ge, J, best, d):
+    """(d̂ (2,), 2 A⁻¹ (2, 2)): J ≈ c + gᵀx + ½ xᵀ A x fitted by least squares to the
+    nodes within 2 d of node ``best``; d̂ its minimum, kept within them (else the best
+    node, and A from the fit as it is)."""
+    near = np.hypot(gn - gn[best], ge - ge[best]) <= 2.0 * d * math.sqrt(2.0) + 1e-9
+    x, y = gn[near] - gn[best], ge[near] - ge[best]
+    X = np.column_stack([np.ones_like(x), x, y, 0.5 * x * x, x * y, 0.5 * y * y])
+    c = np.linalg.lstsq(X, J[near], rcond=None)[0]
+    A = np.array([[c[3], c[4]], [c[4], c[5]]])
+    if not np.all(np.linalg.eigvalsh(A) > 0):           # no curvature: the grid's own spread
+        return np.array([gn[best], ge[best]]), np.eye(2) * (2.0 * d) ** 2
+    step = -np.linalg.solve(A, c[1:3])
+    if np.max(np.abs(step)) > 2.0 * d:
+        step = np.zeros(2)
+    return np.array([gn[best], ge[best]]) + step, 2.0 * np.linalg.inv(A)
