@@ -83,3 +83,29 @@ def test_the_flat_control_is_not_information_free(profile):
     T_e = np.einsum("nij,njk,nlk->nil", C, normal + noise, C)
     fix = profile_match(_map(gm.flat_field()), la, lo, h[:10], T_e, SIGMA, radius=1000.0, step=100.0)
     assert math.hypot(fix.offset[0] - 700.0, fix.offset[1] + 650.0) < 300.0
+
+
+def test_the_fix_knows_its_own_covariance(profile):
+    """40 noise draws on a 20-sample profile over an error-free map: the fixes scatter
+    as their own covariance (2 A⁻¹ of J's fitted quadratic) says: the mean of
+    d̂ᵀ C⁻¹ d̂ is χ²(2)'s 2 (95 % band of 40 draws: [1.4, 2.7]), and the trace agrees."""
+    field, lat, lon, h, _ = profile
+    gmap = _map(field)
+    n = 20
+    T_n = gm.tensor(field.anomaly(lat[:n], lon[:n], h[:n])) + np.array(
+        [gm.tensor(gm.normal_tensor(field.base, a, b, c)[0]) for a, b, c in zip(lat[:n], lon[:n], h[:n])])
+    C = C_en(lat[:n], lon[:n])
+    rng = np.random.default_rng(11)
+    d2, offsets, covs = [], [], []
+    for _ in range(40):
+        noise = gm.tensor(rng.normal(0.0, 0.1 * E, (n, 6)))
+        T_e = np.einsum("nij,njk,nlk->nil", C, T_n + noise, C)
+        fix = profile_match(gmap, lat[:n], lon[:n], h[:n], T_e, 0.1 * E, radius=200.0, step=100.0)
+        assert fix.ok, fix.why
+        d2.append(fix.offset @ np.linalg.solve(fix.covariance, fix.offset))
+        offsets.append(fix.offset)
+        covs.append(fix.covariance)
+    assert 1.4 < np.mean(d2) < 2.7
+    ratio = np.trace(np.cov(np.array(offsets).T)) / np.trace(np.mean(covs, 0))
+    assert 0.6 < ratio < 1.6
+    assert 0.05 < math.sqrt(np.trace(np.mean(covs, 0))) < 2.0      # metres, not the grid's
