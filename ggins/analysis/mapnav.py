@@ -579,28 +579,32 @@ def _sweep_task(scenario, duration, seed, free):
 def sweep(scenario, runs, folder, duration=None, spec=MapSpec(), noises=SWEEP_NOISE_E,
           map_errors=SWEEP_MAP_E, scheduler=None, n_workers=2, progress=True) -> dict:
     """DRMS at the end of ``duration`` for each sensor noise × map error, beside baro +
-    star tracker alone and free-inertial (from the same starts), over ``runs`` seeds."""
+    star tracker alone and free-inertial (from the same starts), over ``runs`` seeds;
+    run s over its own draw of the map's error (seed s), with the derived map-error
+    states (``with_map``)."""
     from ggins.analysis.montecarlo import run_tasks
 
     seconds = float(duration or scenario.duration)
-    configs = []                                  # (noise, map error or None, scenario)
+    configs, tasks = [], []                       # (noise, map error or None); the runs
     for noise in noises:
         errors = dataclasses.replace(scenario.gradiometer.errors,
                                      noise_psd=reading_psd(noise, scenario.gradiometer.L))
         sc = dataclasses.replace(scenario, gradiometer=dataclasses.replace(
             scenario.gradiometer, errors=errors))
         for m in map_errors:
-            mspec = dataclasses.replace(spec, white_E=m)
-            configs.append((noise, m, with_map(sc, map_for(sc, mspec, folder), mspec)))
-        configs.append((noise, None, dataclasses.replace(
-            sc, aiding=dataclasses.replace(sc.aiding, gradient_map=None))))
-    tasks = [(sc, duration, s, m is None) for _, m, sc in configs for s in range(1, runs + 1)]
+            configs.append((noise, m))
+            for s in range(1, runs + 1):
+                mspec = dataclasses.replace(spec, white_E=m, seed=s)
+                tasks.append((with_map(sc, map_for(sc, mspec, folder), mspec), duration, s, False))
+        configs.append((noise, None))
+        bare = dataclasses.replace(sc, aiding=dataclasses.replace(sc.aiding, gradient_map=None))
+        tasks += [(bare, duration, s, True) for s in range(1, runs + 1)]
     out = run_tasks(_sweep_task, tasks, scheduler=scheduler, n_workers=n_workers,
                     progress=progress, desc="mapnav sweep", topic=PROGRESS_TOPIC,
                     total=sum(seconds * (2 if t[3] else 1) for t in tasks))
     drms = lambda es: float(np.sqrt(np.mean(np.sum(np.array(es)**2, -1))))  # noqa: E731
     rows = {}
-    for i, (noise, m, _) in enumerate(configs):
+    for i, (noise, m) in enumerate(configs):
         chunk = out[i * runs:(i + 1) * runs]
         row = rows.setdefault(noise, {"sensor_noise_E_per_rtHz": noise,
                                       "reading_psd": reading_psd(noise, scenario.gradiometer.L)})
