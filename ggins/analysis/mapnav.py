@@ -172,10 +172,8 @@ def map_error_model(scenario, spec: MapSpec) -> MapErrorModel | None:
     step = float(speed) * g.interval
     lat0, _ = centre_of(scenario)
     seen = _seen(float(spec.spacing), tuple(spec.heights), flight_heights(scenario), step, lat0)
-    sigma_s, a_w, _ = seen.first_order(g.components)
+    sigma_s, rho_w = seen.of(g.components)
     sigma_s *= spec.white_E
-    pick = [("nn", "ne", "nd", "ee", "ed", "dd").index(c) for c in g.components]
-    rho_w = seen.rho[:, pick].mean(1)
     S_w = 1.0 + 2.0 * float(rho_w[1:].sum())
     a_c = math.exp(-step / spec.length)
     S_c = (1.0 + a_c) / (1.0 - a_c)
@@ -248,6 +246,8 @@ class MapnavResult:
     map_model: MapErrorModel | None = None
     own_maps: bool = False
     fixes: list | None = None
+    reused: int = 0
+    runs_dir: str = ""
 
     @property
     def runs(self):
@@ -298,7 +298,7 @@ class MapnavResult:
             "seeds": [int(x) for x in self.seeds],
             "map": dataclasses.asdict(self.map_spec),
             "map_error_states": None if self.map_model is None else dataclasses.asdict(self.map_model),
-            "own_maps": self.own_maps,
+            "own_maps": self.own_maps, "runs_reused": self.reused, "runs_dir": self.runs_dir,
             "us_per_step": self.us_per_step,
             "final": {"drms_m": float(d[-1]), "filter_sigma_drms_m": float(s[-1]),
                       "crlb_drms_m": None if c is None else float(c[-1]),
@@ -349,6 +349,9 @@ class MapnavResult:
         lines.append(f"largest horizontal error of any run: "
                      f"{np.linalg.norm(self.err, axis=-1).max():.3f} m")
         lines.append(f"measurements accepted/refused: {self.counts}")
+        if self.runs_dir:
+            lines.append(f"runs kept in {self.runs_dir}: {self.reused} reused, "
+                         f"{len(self.fixes or self.seeds) - self.reused} run now")
         return "\n".join(lines)
 
 
@@ -386,9 +389,65 @@ def _marks(t):
     return sorted({0, *np.linspace(0, m - 1, 11).round().astype(int).tolist()})
 
 
+#: The format of a saved run (``resumable``); bump it when a run's result changes.
+RUN_FORMAT = 1
+
+
+def run_path(runs_dir, fn, args) -> Path:
+    """Where the result of task ``fn(*args)`` is kept: a name that hashes the format,
+    the task and everything it is given (the scenario with its map file's name, which
+    hashes the field and the map spec; duration, record interval, seed, …)."""
+    digest = hashlib.sha256(repr((RUN_FORMAT, fn.__name__, args)).encode()).hexdigest()[:16]
+    seed = next((a for a in args if isinstance(a, int)), 0)
+    return Path(runs_dir) / f"{fn.__name__.strip('_')}_{seed}_{digest}.pkl"
+
+
+def _saving(fn, path, *args):
+    """A task that keeps its result in ``path`` as soon as it is done (tmp + rename)."""
+    import pickle
+
+    out = fn(*args)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    with open(tmp, "wb") as f:
+        pickle.dump(out, f, protocol=pickle.HIGHEST_PROTOCOL)
+    os.replace(tmp, path)
+    return out
+
+
+def resumable(fn, arglists, runs_dir, **kwargs):
+    """(results, reused): ``montecarlo.run_tasks(fn, arglists, **kwargs)``, but each
+    finished task's result is kept in ``runs_dir`` at once (``run_path``), and the
+    tasks found there already are loaded instead of run: a stopped Monte-Carlo, run
+    again, computes only the missing runs. ``kwargs['total']``, the progress total, is
+    scaled to the tasks run."""
+    import pickle
+
+    from ggins.analysis.montecarlo import run_tasks
+
+    paths = [run_path(runs_dir, fn, tuple(a)) for a in arglists]
+    results = []
+    for p in paths:
+        try:
+            with open(p, "rb") as f:
+                results.append(pickle.load(f))
+        except (OSError, EOFError, pickle.UnpicklingError):
+            results.append(None)
+    missing = [i for i, r in enumerate(results) if r is None]
+    if missing:
+        if kwargs.get("total"):
+            kwargs["total"] = kwargs["total"] * len(missing) / len(arglists)
+        out = run_tasks(_saving, [(fn, paths[i], *arglists[i]) for i in missing], **kwargs)
+        for i, o in zip(missing, out):
+            results[i] = o
+    return results, len(arglists) - len(missing)
+
+
 def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_every=None,
                 scheduler=None, n_workers=2, progress=True, with_crlb=True,
-                states=True, own_maps=True, acquire=None, profile=60.0) -> MapnavResult:
+                states=True, own_maps=True, acquire=None, profile=60.0,
+                runs_dir=None) -> MapnavResult:
     """N aided runs of ``scenario`` over its map (made into ``folder``) on dask, seeds
     1 … N, and the CRLB along its truth (``states``: see ``with_map``).
 
@@ -402,9 +461,11 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
     ``profile`` [s] long profile (``acquire_one``); on a fix its EKF starts at the
     profile's end from the fix with the fix's σ (``after_fix``), and the statistics are
     those of the runs with a fix, from then on; a refused match is counted, not run on.
-    The CRLB then starts with the RMS of the fixes' σ."""
-    from ggins.analysis.montecarlo import run_tasks
+    The CRLB then starts with the RMS of the fixes' σ.
 
+    ``runs_dir`` (default ``folder``/runs): each finished run is kept there at once, and
+    a rerun loads the runs it finds instead of running them (``resumable``;
+    ``MapnavResult.reused`` says how many)."""
     if runs < 2:
         raise ValueError(f"runs must be at least 2, got {runs}")
     sc = with_map(scenario, map_for(scenario, spec, folder), spec, states)
@@ -419,16 +480,18 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
             return sc
         own = dataclasses.replace(spec, seed=int(seed))
         return with_map(scenario, map_for(scenario, own, folder), own, states)
+    keep = Path(folder) / "runs" if runs_dir is None else Path(runs_dir)
     if acquire is None:
         tasks = [(of(s), duration, int(s), every) for s in seeds]
-        out = run_tasks(_task, tasks, scheduler=scheduler, n_workers=n_workers, progress=progress,
-                        desc="mapnav", topic=PROGRESS_TOPIC, total=runs * seconds)
+        out, reused = resumable(_task, tasks, keep, scheduler=scheduler, n_workers=n_workers,
+                                progress=progress, desc="mapnav", topic=PROGRESS_TOPIC,
+                                total=runs * seconds)
         fixes, t0 = None, 0.0
     else:
         tasks = [(of(s), spec, seconds, int(s), every, float(acquire), float(profile)) for s in seeds]
-        out = run_tasks(_acquired_task, tasks, scheduler=scheduler, n_workers=n_workers,
-                        progress=progress, desc="mapnav", topic=PROGRESS_TOPIC,
-                        total=runs * (seconds - profile))
+        out, reused = resumable(_acquired_task, tasks, keep, scheduler=scheduler,
+                                n_workers=n_workers, progress=progress, desc="mapnav",
+                                topic=PROGRESS_TOPIC, total=runs * (seconds - profile))
         fixes, t0 = [o["fix"] for o in out], float(profile)
         out = [o for o in out if "t" in o]
         if len(out) < 2:
@@ -448,7 +511,8 @@ def monte_carlo(scenario, runs, spec: MapSpec, folder, duration=None, record_eve
     return MapnavResult(scenario.name, out[0]["t"], stack("err"), stack("P"), stack("nees"),
                         ran, bound, cons._add_counts(o["counts"] for o in out), spec,
                         float(np.mean([o["us_per_step"] for o in out])),
-                        map_error_model(sc, spec) if states else None, own_maps, fixes)
+                        map_error_model(sc, spec) if states else None, own_maps, fixes,
+                        reused, str(keep))
 
 
 # ------------------------------------------------------------------------------ the CRLB
@@ -577,13 +641,12 @@ def _sweep_task(scenario, duration, seed, free):
 
 
 def sweep(scenario, runs, folder, duration=None, spec=MapSpec(), noises=SWEEP_NOISE_E,
-          map_errors=SWEEP_MAP_E, scheduler=None, n_workers=2, progress=True) -> dict:
+          map_errors=SWEEP_MAP_E, scheduler=None, n_workers=2, progress=True,
+          runs_dir=None) -> dict:
     """DRMS at the end of ``duration`` for each sensor noise × map error, beside baro +
     star tracker alone and free-inertial (from the same starts), over ``runs`` seeds;
     run s over its own draw of the map's error (seed s), with the derived map-error
-    states (``with_map``)."""
-    from ggins.analysis.montecarlo import run_tasks
-
+    states (``with_map``); resumable as ``monte_carlo`` (``runs_dir``)."""
     seconds = float(duration or scenario.duration)
     configs, tasks = [], []                       # (noise, map error or None); the runs
     for noise in noises:
@@ -599,9 +662,10 @@ def sweep(scenario, runs, folder, duration=None, spec=MapSpec(), noises=SWEEP_NO
         configs.append((noise, None))
         bare = dataclasses.replace(sc, aiding=dataclasses.replace(sc.aiding, gradient_map=None))
         tasks += [(bare, duration, s, True) for s in range(1, runs + 1)]
-    out = run_tasks(_sweep_task, tasks, scheduler=scheduler, n_workers=n_workers,
-                    progress=progress, desc="mapnav sweep", topic=PROGRESS_TOPIC,
-                    total=sum(seconds * (2 if t[3] else 1) for t in tasks))
+    out, reused = resumable(_sweep_task, tasks, Path(folder) / "runs" if runs_dir is None else runs_dir,
+                            scheduler=scheduler, n_workers=n_workers, progress=progress,
+                            desc="mapnav sweep", topic=PROGRESS_TOPIC,
+                            total=sum(seconds * (2 if t[3] else 1) for t in tasks))
     drms = lambda es: float(np.sqrt(np.mean(np.sum(np.array(es)**2, -1))))  # noqa: E731
     rows = {}
     for i, (noise, m) in enumerate(configs):
@@ -615,7 +679,7 @@ def sweep(scenario, runs, folder, duration=None, spec=MapSpec(), noises=SWEEP_NO
             row[f"map_{m:g}E_drms_m"] = drms([o["aided"] for o in chunk])
     return {"scenario": scenario.name, "runs": runs, "duration_s": seconds,
             "map": dataclasses.asdict(spec), "map_errors_E": list(map_errors),
-            "rows": list(rows.values())}
+            "runs_reused": reused, "rows": list(rows.values())}
 
 
 def sweep_table(doc) -> str:
@@ -627,6 +691,7 @@ def sweep_table(doc) -> str:
         cells = " ".join(f"{r[f'map_{m:g}E_drms_m']:11.3f}" for m in maps)
         lines.append(f"{r['sensor_noise_E_per_rtHz']:14g} {cells} "
                      f"{r['baro_star_tracker_drms_m']:11.3f} {r['free_inertial_drms_m']:14.3f}")
+    lines.append(f"runs reused from an earlier, stopped sweep: {doc.get('runs_reused', 0)}")
     return "\n".join(lines)
 
 

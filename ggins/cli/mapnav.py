@@ -2,7 +2,7 @@
 against the CRLB (ggins.analysis.mapnav).
 
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
-                 [--map-correlated E [--map-length M]] [--white-map-r] [--one-map]
+                 [--map-correlated E [--map-length M]] [--white-map-r] [--one-map] [--runs-dir DIR]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
                  [--sweep | --acquire M [--profile S] [--fix-only]] [--no-progress]
 
@@ -56,6 +56,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--one-map", action="store_true",
                    help="every run over the same draw of the map's error (default: run s "
                         "over its own draw, seed s, so ANEES averages over the map error too)")
+    p.add_argument("--runs-dir", metavar="DIR", default=None,
+                   help="folder where each finished run is kept at once; a rerun of the same "
+                        "command loads them and runs only the missing ones (default "
+                        "MAPS/runs)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
     p.add_argument("--workers", type=count, default=2, metavar="N",
                    help="LocalCluster workers, at least 1 (default 2)")
@@ -134,14 +138,16 @@ def _main(args) -> int:
                "profile_s": args.profile, "runs": rows}
     elif args.sweep:
         doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
-                       scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+                       scheduler=args.scheduler, n_workers=args.workers, progress=progress,
+                       runs_dir=args.runs_dir)
         tell(mn.sweep_table(doc))
     else:
         res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
                              scheduler=args.scheduler, n_workers=args.workers,
                              progress=progress, with_crlb=not args.no_crlb,
                              states=not args.white_map_r, own_maps=not args.one_map,
-                             acquire=args.acquire, profile=args.profile)
+                             acquire=args.acquire, profile=args.profile,
+                             runs_dir=args.runs_dir)
         tell(res.table())
         doc = res.to_json()
         if args.plot:

@@ -173,6 +173,11 @@ class SeenError:
     sigma: np.ndarray
     rho: np.ndarray
 
+    def of(self, components=("nn", "ne", "nd", "ee", "ed")):
+        """(σ [s⁻²], ρ (n_lags,)) over ``components``: the RMS σ and the mean ρ."""
+        pick = [COMPONENTS.index(c) for c in components]
+        return float(np.sqrt(np.mean(self.sigma[pick] ** 2))), self.rho[:, pick].mean(1)
+
     def first_order(self, components=("nn", "ne", "nd", "ee", "ed")):
         """(σ [s⁻²], a, misfit): the first-order Gauss–Markov sequence, x_k+1 = a x_k + w,
         that has the same variance and the same sum of its autocorrelation over all
@@ -181,9 +186,7 @@ class SeenError:
         error, which is what a filter averaging many updates meets; a single sample
         keeps its variance. misfit: the largest |ρ_k − a^k|, how far the shapes differ.
         a = 0 (white) when the correlations sum to nothing or less."""
-        pick = [COMPONENTS.index(c) for c in components]
-        sigma = float(np.sqrt(np.mean(self.sigma[pick] ** 2)))
-        rho = self.rho[:, pick].mean(1)
+        sigma, rho = self.of(components)
         S = 1.0 + 2.0 * float(rho[1:].sum())
         a = max(0.0, (S - 1.0) / (S + 1.0))
         misfit = float(np.max(np.abs(rho - a ** np.arange(len(rho)))))
