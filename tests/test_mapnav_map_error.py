@@ -122,3 +122,48 @@ def test_each_run_flies_its_own_draw_of_the_map_error(tmp_path):
     assert np.std(d) / math.sqrt(2) == pytest.approx(0.1, abs=0.01)    # two draws of 0.1 E
     clean = gm.load(mn.map_for(sc, dataclasses.replace(spec, white_E=0.0), tmp_path))
     assert np.abs(clean.values).max() == 0.0
+
+
+def test_the_slope_of_the_white_error_is_that_of_interpolated_white_maps():
+    """σ of ∂ε/∂n, ∂ε/∂e by the cardinal weights against central differences of 8
+    simulated white maps at 4000 points (0.1 E map, 500 m, at 1025 m): 2.2e-4 E/m."""
+    derived = 0.1 * gm.white_slope_sigma(500.0, HEIGHTS, (1025.0,), points=8)[0]   # (3, 6) [E/m]
+    rng = np.random.default_rng(3)
+    lat, lon = gm.grid(45.0, 10.0, 12000.0, 500.0)
+    M, N = gm.radii(math.radians(45.0))
+    k = N * math.cos(math.radians(45.0))
+    slopes = []
+    for _ in range(8):
+        m = gm.sample(gm.flat_field(), lat, lon, HEIGHTS, gm.MapError(white=0.1 * E), rng=rng)
+        p = rng.uniform(-3000.0, 3000.0, (500, 2))
+        la, lo, h = math.radians(45.0) + p[:, 0] / M, math.radians(10.0) + p[:, 1] / k, np.full(500, 1025.0)
+        d = 2.0
+        slopes.append(np.stack([(m.anomaly_values(la + d / M, lo, h) - m.anomaly_values(la - d / M, lo, h)) / (2 * d),
+                                (m.anomaly_values(la, lo + d / k, h) - m.anomaly_values(la, lo - d / k, h)) / (2 * d)]))
+    simulated = np.concatenate(slopes, 1).std(1) / E                         # (2, 6)
+    np.testing.assert_allclose(derived[:2, :5], simulated[:, :5], rtol=0.1)
+    assert 1.8e-4 < derived[0, 0] < 2.6e-4
+
+
+def test_the_measurement_takes_the_fields_slope_not_the_maps_error_slope():
+    """Over a flat region the spline's slope is its white error's, and the signal slope
+    keeps under 5 % of its power; over the rough region it keeps the spline's slope to a
+    few per cent (its direction exactly)."""
+    lat, lon = gm.grid(45.0, 10.0, 12000.0, 500.0)
+    rng = np.random.default_rng(4)
+    flat = gm.sample(gm.flat_field(), lat, lon, HEIGHTS, gm.MapError(white=0.1 * E), rng=rng)
+    rough = gm.sample(gm.rough_field(45.0, 10.0), lat, lon, HEIGHTS, gm.MapError(white=0.1 * E), rng=rng)
+    pts = [(math.radians(45.0 + a), math.radians(10.0 + b), 1025.0)
+           for a, b in rng.uniform(-0.03, 0.03, (20, 2))]
+    raw = np.array([flat.anomaly(*p)[1] for p in pts])
+    kept = np.array([flat.signal_slope(*p)[1] for p in pts])
+    assert np.sum(kept**2) < 0.05 * np.sum(raw**2)
+    for p in pts[:5]:
+        v, g = rough.anomaly(*p)
+        v2, g2 = rough.signal_slope(*p)
+        np.testing.assert_array_equal(v, v2)
+        w = np.linalg.norm(g2, axis=1) / np.linalg.norm(g, axis=1)
+        assert np.all((0.9 < w) & (w <= 1.0)) and np.mean(w) > 0.97, w
+        np.testing.assert_allclose(g2, g * w[:, None], rtol=1e-12)
+    clean = gm.sample(gm.flat_field(), lat, lon, HEIGHTS)
+    assert np.array_equal(clean.signal_slope(*pts[0])[1], clean.anomaly(*pts[0])[1])

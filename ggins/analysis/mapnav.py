@@ -389,8 +389,9 @@ def _marks(t):
     return sorted({0, *np.linspace(0, m - 1, 11).round().astype(int).tolist()})
 
 
-#: The format of a saved run (``resumable``); bump it when a run's result changes.
-RUN_FORMAT = 1
+#: The format of a saved run (``resumable``); bump it when a run's result changes
+#: (3: the map measurement's H takes the signal slope, ``GradientMap.signal_slope``).
+RUN_FORMAT = 3
 
 
 def run_path(runs_dir, fn, args) -> Path:

@@ -242,7 +242,7 @@ class GradientMapMatch(Measurement):
 
     def residual(self, x, z):
         lat, lon, h, C_ne, C_nb = self._frame(x)
-        T_map, grad = self.map.tensor(lat, lon, h)
+        T_map, grad = self.map.tensor(lat, lon, h, slope="signal")
         y = (T_map - self.measured_tensor(x, z))[self._pick]
         T = tensor(T_map)
         comm = lambda psi: ned_components(skew(psi) @ T - T @ skew(psi))  # noqa: E731

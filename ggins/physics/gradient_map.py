@@ -49,6 +49,9 @@ MAX_ANOMALY = 1e5 * EOTVOS
 #: with a flipped sign of T_dd.
 TRACE_TOLERANCE = 1e-3 * EOTVOS
 FILE_VERSION = 1
+#: χ²(3) 99 % quantile: a map slope whose q (``GradientMap.signal_slope``) is below it is
+#: explained by the map's white error at 99 %.
+SLOPE_SIGNIFICANCE = 11.345
 
 
 def components(T):
@@ -213,21 +216,9 @@ def seen_white_error(spacing, heights, flight_heights, step, lat_deg=45.0, lags=
     if not (spacing > 0 and step > 0 and lags >= 1 and tracks >= 1 and window >= 1):
         raise ValueError("seen_white_error: need spacing > 0, step > 0 [m], lags, tracks, "
                          "window >= 1")
-    reach = window + int(math.ceil(lags * step / spacing)) + 4     # nodes either side
-    lat, lon = grid(lat_deg, 0.0, 2 * reach * spacing, spacing)
-    centre = np.array([math.radians(lat[reach]), math.radians(lon[reach])])
-    impulses = []                              # one map per height and independent component
-    for i in range(len(heights)):
-        for k in (0, 1, 2, 3, 4):
-            v = np.zeros((len(heights), len(lat), len(lon), 6))
-            v[i, reach, reach, k] = EOTVOS
-            if k in (0, 3):
-                v[i, reach, reach, 5] = -EOTVOS
-            impulses.append(GradientMap(lat, lon, heights, v))
-    M, N = radii(centre[0])
-    per_metre = np.array([1.0 / M, 1.0 / (N * math.cos(centre[0]))])
-    j = np.arange(-window, window + 1) * spacing
-    nodes = np.stack(np.meshgrid(j, j, indexing="ij"), -1).reshape(-1, 2)   # (J, 2) N, E
+    impulses, centre, per_metre, nodes = _impulses(spacing, heights, lat_deg,
+                                                   window + int(math.ceil(lags * step / spacing)) + 4,
+                                                   window)
     cov = np.zeros((lags + 1, 6))
     for t in range(tracks):
         u, w, f = _halton(t + 1, 2), _halton(t + 1, 3), _halton(t + 1, 5)
@@ -245,6 +236,58 @@ def seen_white_error(spacing, heights, flight_heights, step, lat_deg=45.0, lags=
                 cov += np.einsum("jc,ljc->lc", g[0], g)
     cov /= tracks * len(flight_heights)
     return SeenError(float(step), np.sqrt(cov[0]), cov / cov[0])
+
+
+def _impulses(spacing, heights, lat_deg, reach, window):
+    """The interpolated maps of a unit (1 E) value at one node, one per map height and
+    independent component (dd = −(nn + ee), as ``MapError.draw``), on a grid reaching
+    ``reach`` nodes either side of that node; its (lat, lon) [rad], d(rad)/dm along
+    north and east, and the offsets (N, E) [m] of the nodes within ``window``."""
+    lat, lon = grid(lat_deg, 0.0, 2 * reach * spacing, spacing)
+    centre = np.array([math.radians(lat[reach]), math.radians(lon[reach])])
+    impulses = []
+    for i in range(len(heights)):
+        for k in (0, 1, 2, 3, 4):
+            v = np.zeros((len(heights), len(lat), len(lon), 6))
+            v[i, reach, reach, k] = EOTVOS
+            if k in (0, 3):
+                v[i, reach, reach, 5] = -EOTVOS
+            impulses.append(GradientMap(lat, lon, heights, v))
+    M, N = radii(centre[0])
+    per_metre = np.array([1.0 / M, 1.0 / (N * math.cos(centre[0]))])
+    j = np.arange(-window, window + 1) * spacing
+    nodes = np.stack(np.meshgrid(j, j, indexing="ij"), -1).reshape(-1, 2)   # (J, 2) N, E
+    return impulses, centre, per_metre, nodes
+
+
+def white_slope_sigma(spacing, heights, at_heights, lat_deg=45.0, points=8, window=3,
+                      delta=1.0):
+    """σ (len(at_heights), 3, 6) [per unit node error, per m] of the slope ∂ε/∂(n, e, d)
+    of the map's white node error of σ = 1 (dd = −(nn + ee)) through the map's
+    interpolation, at the heights ``at_heights`` [m] of a map with nodes ``spacing``
+    [m] apart at ``heights`` [m]: by the cardinal weights as ``seen_white_error``,
+    Σ_j (∂g(p − x_j))², the derivatives by central differences over ±``delta`` [m],
+    averaged over ``points`` positions in a cell (a Halton sequence). Scale by the
+    map's white σ. This is the slope a filter would take for the field's if it used
+    the map's gradient as it stands (``GradientMap.signal_slope``)."""
+    heights = np.atleast_1d(np.asarray(heights, float))
+    impulses, centre, per_metre, nodes = _impulses(spacing, heights, lat_deg, window + 4, window)
+    out = np.zeros((len(at_heights), 3, 6))
+    for t in range(points):
+        p = np.array([_halton(t + 1, 2), _halton(t + 1, 3)]) * spacing - nodes     # (J, 2)
+        steps = np.array([[delta, 0.0, 0.0], [0.0, delta, 0.0], [0.0, 0.0, -delta]])  # n, e, d
+        for a, h in enumerate(at_heights):
+            for imp in impulses:
+                for axis, d in enumerate(steps):
+                    val = []
+                    for sign in (1.0, -1.0):
+                        q = p + sign * d[:2]
+                        val.append(imp.anomaly_values(centre[0] + q[:, 0] * per_metre[0],
+                                                      centre[1] + q[:, 1] * per_metre[1],
+                                                      np.full(len(q), h - sign * d[2])))
+                    g = (val[0] - val[1]) / (2 * delta) / EOTVOS            # (J, 6)
+                    out[a, axis] += np.sum(g * g, 0)
+    return np.sqrt(out / points)
 
 
 def _halton(i, base):
@@ -370,9 +413,52 @@ class GradientMap:
             out[i_of == i] = v.T[i_of == i]
         return out
 
-    def tensor(self, lat, lon, h):
+    def slope_noise(self, h):
+        """σ (3, 6) [s⁻²/m] of the slope ∂ε/∂(n, e, d) of the map's white error at height
+        h [m] (``white_slope_sigma``, tabulated once per map over its heights and
+        interpolated linearly in h); zeros for a map without white error."""
+        if self.error.white == 0:
+            return np.zeros((3, 6))
+        table = self.__dict__.get("_slope_table")
+        if table is None:
+            hs = self.height
+            at = (np.linspace(hs[0], hs[-1], 4 * (len(hs) - 1) + 1) if len(hs) > 1
+                  else hs[0] + np.array([-1.0, 0.0, 1.0]) * self.single_height_band)
+            sn, se = self.spacing
+            table = (at, self.error.white * white_slope_sigma(0.5 * (sn + se), hs, at,
+                                                              float(np.mean(self.lat))))
+            object.__setattr__(self, "_slope_table", table)
+        at, sig = table
+        i = int(np.clip(np.searchsorted(at, h) - 1, 0, len(at) - 2))
+        w = float(np.clip((h - at[i]) / (at[i + 1] - at[i]), 0.0, 1.0))
+        return (1 - w) * sig[i] + w * sig[i + 1]
+
+    def signal_slope(self, lat, lon, h):
+        """(ΔT (6,), the field's slope ∂ΔT/∂(n, e, d) (6, 3) [s⁻²/m] as far as the map can
+        tell it from its white error's): the spline's slope g of each component, shrunk
+        as g · √max(0, 1 − c/q), q = Σ_axes (g/σ_∇)² (σ_∇: ``slope_noise``), which is
+        χ²(3) where g is the white error's alone; c = its 99 % quantile
+        (``SLOPE_SIGNIFICANCE``): a slope the map's error explains at 99 % is taken as
+        none. Over a rough region (|g| ≈ 0.03 E/m against σ_∇ ≈ 2e-4 E/m horizontally
+        for a 0.1 E map at 500 m; q ≈ 10⁴) the factor is 1; over a flat one the
+        spline's slope is its error's, and a filter taking it for the field's finds
+        position where there is none (docs/mapnav.md, "The slope of the map's error")."""
+        v, g = self.anomaly(lat, lon, h)
+        sigma = self.slope_noise(h).T                                          # (6, 3)
+        if not np.all(sigma > 0):
+            return v, g
+        q = np.sum((g / sigma) ** 2, 1)               # χ²(3) per component if g were noise
+        w = np.sqrt(np.clip(1.0 - SLOPE_SIGNIFICANCE / np.where(q > 0, q, 1e-300), 0.0, 1.0))
+        return v, g * w[:, None]
+
+    def tensor(self, lat, lon, h, slope="map"):
         """(T (6,), ∂T/∂(n, e, d) (6, 3)): the full gradient (normal + anomaly) on NED axes
-        at geodetic lat, lon [rad], h [m], and its derivative as a field of NED components."""
+        at geodetic lat, lon [rad], h [m], and its derivative as a field of NED components.
+        ``slope="signal"``: the anomaly's derivative as ``signal_slope`` gives it."""
+        if slope == "signal":
+            val, grad = self.signal_slope(lat, lon, h)
+            normal, dnormal = normal_tensor(self.base, lat, lon, h)
+            return val + normal, grad + dnormal
         val, grad = self.anomaly(lat, lon, h)
         normal, dnormal = normal_tensor(self.base, lat, lon, h)
         return val + normal, grad + dnormal
