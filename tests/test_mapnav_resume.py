@@ -40,7 +40,10 @@ def test_a_stopped_monte_carlo_resumes_with_the_same_statistics(tmp_path, monkey
     monkeypatch.setattr(montecarlo, "run_tasks", _serial(stop_after=1))
     with pytest.raises(Stop):                                  # stopped after one run
         mn.monte_carlo(sc, 3, SPEC, tmp_path / "maps", runs_dir=tmp_path / "a", **go)
-    assert len(list((tmp_path / "a").glob("*.pkl"))) == 1 and not list((tmp_path / "a").glob("*.tmp"))
+    kept = list((tmp_path / "a").glob("*.npz"))
+    assert len(kept) == 1 and not list((tmp_path / "a").glob("*.tmp"))
+    with np.load(kept[0], allow_pickle=False) as z:                   # arrays and JSON only
+        assert {"t", "err", "P", "nees", "meta"} <= set(z.files)
     ran = []
     monkeypatch.setattr(montecarlo, "run_tasks", _serial(ran=ran))
     resumed = mn.monte_carlo(sc, 3, SPEC, tmp_path / "maps", runs_dir=tmp_path / "a", **go)
@@ -55,3 +58,16 @@ def test_a_stopped_monte_carlo_resumes_with_the_same_statistics(tmp_path, monkey
     other = mn.monte_carlo(dataclasses.replace(sc, duration=3.0), 2, SPEC, tmp_path / "maps",
                            runs_dir=tmp_path / "a", **go)
     assert other.reused == 0 and len(ran) == 2
+
+
+def test_a_kept_file_that_is_not_a_run_is_refused_and_run_again(tmp_path, monkeypatch, capsys):
+    sc = load("mapnav_rough").with_run(duration=2.0, record_interval=1.0)
+    go = dict(with_crlb=False, progress=False, runs_dir=tmp_path / "a")
+    monkeypatch.setattr(montecarlo, "run_tasks", _serial())
+    first = mn.monte_carlo(sc, 2, SPEC, tmp_path / "maps", **go)
+    bad = sorted((tmp_path / "a").glob("*.npz"))[0]
+    np.savez(bad, t=np.zeros(3))                                   # not a run: no err, P, nees
+    again = mn.monte_carlo(sc, 2, SPEC, tmp_path / "maps", **go)
+    err = capsys.readouterr().err
+    assert again.reused == 1 and str(bad) in err and "computing it again" in err
+    np.testing.assert_array_equal(again.err, first.err)

@@ -390,8 +390,13 @@ def _marks(t):
 
 
 #: The format of a saved run (``resumable``); bump it when a run's result changes
-#: (3: the map measurement's H takes the signal slope, ``GradientMap.signal_slope``).
-RUN_FORMAT = 3
+#: (3: the map measurement's H takes the signal slope, ``GradientMap.signal_slope``;
+#: 4: runs kept as .npz).
+RUN_FORMAT = 4
+#: The arrays a kept run of each task must have, and their shapes' ranks.
+_KEPT_ARRAYS = {"_task": {"t": 1, "err": 2, "P": 3, "nees": 2},
+                "_acquired_task": {},
+                "_sweep_task": {"aided": 1}}
 
 
 def run_path(runs_dir, fn, args) -> Path:
@@ -400,41 +405,68 @@ def run_path(runs_dir, fn, args) -> Path:
     hashes the field and the map spec; duration, record interval, seed, …)."""
     digest = hashlib.sha256(repr((RUN_FORMAT, fn.__name__, args)).encode()).hexdigest()[:16]
     seed = next((a for a in args if isinstance(a, int)), 0)
-    return Path(runs_dir) / f"{fn.__name__.strip('_')}_{seed}_{digest}.pkl"
+    return Path(runs_dir) / f"{fn.__name__.strip('_')}_{seed}_{digest}.npz"
+
+
+def _json_default(v):
+    if isinstance(v, np.generic):
+        return v.item()
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    raise TypeError(f"not JSON: {type(v).__name__}")
 
 
 def _saving(fn, path, *args):
-    """A task that keeps its result in ``path`` as soon as it is done (tmp + rename)."""
-    import pickle
-
+    """A task that keeps its result in ``path`` as soon as it is done (tmp + rename):
+    its arrays as they are, everything else (counts, a fix, None) as JSON in ``meta``,
+    all in one .npz, which loads without running code (``_kept``)."""
     out = fn(*args)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {k: v for k, v in out.items() if isinstance(v, np.ndarray)}
+    meta = {k: v for k, v in out.items() if not isinstance(v, np.ndarray)}
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     with open(tmp, "wb") as f:
-        pickle.dump(out, f, protocol=pickle.HIGHEST_PROTOCOL)
+        np.savez(f, meta=np.array(json.dumps(meta, default=_json_default)), **arrays)
     os.replace(tmp, path)
+    return out
+
+
+def _kept(path, fn):
+    """The kept result at ``path`` of a task ``fn``, or None when there is none; a file
+    that is not such a result is reported (naming it and why) and recomputed."""
+    if not Path(path).is_file():
+        return None
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            out = {k: z[k] for k in z.files if k != "meta"}
+            out.update(json.loads(str(z["meta"])))
+        want = dict(_KEPT_ARRAYS[fn.__name__])
+        if fn.__name__ == "_acquired_task" and "t" in out:
+            want = _KEPT_ARRAYS["_task"]
+        for k, rank in want.items():
+            if k not in out or np.ndim(out[k]) != rank:
+                raise ValueError(f"no {k!r} of rank {rank}")
+        if "t" in want and not (len(out["t"]) == len(out["err"]) == len(out["P"]) == len(out["nees"])):
+            raise ValueError("t, err, P and nees of different lengths")
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        import sys
+        print(f"ggins mapnav: kept run {path} is not a run of {fn.__name__.strip('_')} "
+              f"({exc}): computing it again", file=sys.stderr)
+        return None
     return out
 
 
 def resumable(fn, arglists, runs_dir, **kwargs):
     """(results, reused): ``montecarlo.run_tasks(fn, arglists, **kwargs)``, but each
-    finished task's result is kept in ``runs_dir`` at once (``run_path``), and the
-    tasks found there already are loaded instead of run: a stopped Monte-Carlo, run
-    again, computes only the missing runs. ``kwargs['total']``, the progress total, is
-    scaled to the tasks run."""
-    import pickle
-
+    finished task's result is kept in ``runs_dir`` at once (``run_path``, ``_saving``),
+    and the tasks found there already are loaded instead of run (``_kept``): a stopped
+    Monte-Carlo, run again, computes only the missing runs. ``kwargs['total']``, the
+    progress total, is scaled to the tasks run."""
     from ggins.analysis.montecarlo import run_tasks
 
     paths = [run_path(runs_dir, fn, tuple(a)) for a in arglists]
-    results = []
-    for p in paths:
-        try:
-            with open(p, "rb") as f:
-                results.append(pickle.load(f))
-        except (OSError, EOFError, pickle.UnpicklingError):
-            results.append(None)
+    results = [_kept(p, fn) for p in paths]
     missing = [i for i, r in enumerate(results) if r is None]
     if missing:
         if kwargs.get("total"):
