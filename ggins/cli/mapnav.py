@@ -2,9 +2,9 @@
 against the CRLB (ggins.analysis.mapnav).
 
     ggins mapnav SCENARIO [--runs N] [--duration S] [--maps DIR] [--map-error E]
-                 [--map-correlated E [--map-length M]] [--map-states]
+                 [--map-correlated E [--map-length M]] [--white-map-r] [--one-map] [--runs-dir DIR]
                  [--json FILE|-] [--plot DIR] [--scheduler ADDRESS | --workers N]
-                 [--sweep | --acquire M] [--no-progress]
+                 [--sweep | --acquire M [--profile S] [--fix-only]] [--no-progress]
 
 Exit statuses are those of ``ggins`` (``ggins.cli.command``): usage problems exit 2
 with one line, before any run.
@@ -48,9 +48,18 @@ def _parser() -> argparse.ArgumentParser:
                         "Gauss-Markov states in the filter (default none)")
     p.add_argument("--map-length", type=positive_number, metavar="M", default=5000.0,
                    help="its correlation length [m] (default 5000)")
-    p.add_argument("--map-states", action="store_true",
-                   help="map-error Gauss-Markov states for the white node error as the "
-                        "spline spreads it along track (sigma the map's, tau = spacing/speed)")
+    p.add_argument("--white-map-r", action="store_true",
+                   help="the former map-error model, for comparison: the white node error in "
+                        "R as if independent per update, no map-error states (default: "
+                        "states of the error the filter sees, derived from the map's "
+                        "interpolation, spacing, error and the speed)")
+    p.add_argument("--one-map", action="store_true",
+                   help="every run over the same draw of the map's error (default: run s "
+                        "over its own draw, seed s, so ANEES averages over the map error too)")
+    p.add_argument("--runs-dir", metavar="DIR", default=None,
+                   help="folder where each finished run is kept at once; a rerun of the same "
+                        "command loads them and runs only the missing ones (default "
+                        "MAPS/runs)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
     p.add_argument("--workers", type=count, default=2, metavar="N",
                    help="LocalCluster workers, at least 1 (default 2)")
@@ -59,8 +68,13 @@ def _parser() -> argparse.ArgumentParser:
                    "('-': standard output, the table then going to standard error)")
     p.add_argument("--sweep", action="store_true", help="the sensor-noise x map-error table")
     p.add_argument("--acquire", type=positive_number, metavar="M", default=None,
-                   help="instead: the batch profile match from a horizontal start error of "
-                        "M metres, --runs seeds, over --duration seconds (default 60)")
+                   help="every run starts M metres off horizontally: the batch profile match "
+                        "over the first --profile seconds, then the EKF from the fix with its "
+                        "own sigma; the statistics over the runs with a fix")
+    p.add_argument("--profile", type=positive_number, metavar="S", default=60.0,
+                   help="the acquisition's profile [s] (default 60)")
+    p.add_argument("--fix-only", action="store_true",
+                   help="with --acquire: the fixes alone, no EKF (over --profile seconds)")
     p.add_argument("--no-crlb", action="store_true", help="skip the CRLB pass")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
@@ -110,21 +124,30 @@ def _main(args) -> int:
     progress = not args.no_progress and sys.stderr.isatty()
     spec = mn.MapSpec(white_E=args.map_error, correlated_E=args.map_correlated or 0.0,
                       length=args.map_length)
-    if args.acquire is not None:
+    if args.fix_only and args.acquire is None:
+        raise UsageError("--fix-only needs --acquire M")
+    if args.acquire is not None and args.sweep:
+        raise UsageError("--acquire and --sweep: one at a time")
+    if args.acquire is not None and not args.fix_only and args.profile >= sc.duration:
+        raise UsageError(f"--profile {args.profile:g} s: shorter than the run ({sc.duration:g} s)")
+    if args.fix_only:
         rows = mn.acquire(sc, range(1, args.runs + 1), args.maps, spec, error=args.acquire,
-                          seconds=args.duration or 60.0)
-        tell(mn.acquire_table(rows, sc.name, args.acquire, args.duration or 60.0))
+                          seconds=args.profile)
+        tell(mn.acquire_table(rows, sc.name, args.acquire, args.profile))
         doc = {"scenario": sc.name, "start_error_m": args.acquire,
-               "profile_s": args.duration or 60.0, "runs": rows}
+               "profile_s": args.profile, "runs": rows}
     elif args.sweep:
         doc = mn.sweep(sc, args.runs, args.maps, duration=sc.duration, spec=spec,
-                       scheduler=args.scheduler, n_workers=args.workers, progress=progress)
+                       scheduler=args.scheduler, n_workers=args.workers, progress=progress,
+                       runs_dir=args.runs_dir)
         tell(mn.sweep_table(doc))
     else:
         res = mn.monte_carlo(sc, args.runs, spec, args.maps, duration=sc.duration,
                              scheduler=args.scheduler, n_workers=args.workers,
                              progress=progress, with_crlb=not args.no_crlb,
-                             white_states=args.map_states)
+                             states=not args.white_map_r, own_maps=not args.one_map,
+                             acquire=args.acquire, profile=args.profile,
+                             runs_dir=args.runs_dir)
         tell(res.table())
         doc = res.to_json()
         if args.plot:
