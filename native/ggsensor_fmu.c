@@ -241,7 +241,7 @@ static int check_parameter(gg_instance *g, const char *fn, int fmi, const unsign
     return 1;
 }
 
-/* The seed, by way of int64 (the model's type; FMI 2.0's fmi2Integer is an int). */
+/* The random seed parameter `seed`, by way of int64 (the model's type; FMI 2.0's fmi2Integer is an int). */
 static gg_status get_seed(gg_instance *g, const char *fn, int fmi, const unsigned vr[],
                           size_t nvr, int64_t values[])
 {
