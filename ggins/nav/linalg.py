@@ -1,7 +1,7 @@
 """Small dense linear algebra in a fixed order, written once here and once in C.
 
 The aided filter (``ggins.nav.kalman``, ``ggins.nav.error_model``, ``ggins.nav.aided``)
-multiplies small matrices (28 × 28 covariances, the Van Loan matrix of the
+multiplies small matrices (28 × 28 covariances, the series and doublings of the
 discretisation) and solves small systems (the innovation covariance, m ≤ 6; the
 decoding's D Dᵀ, 12 × 12). BLAS and LAPACK sum in orders of their own (blocked, with
 fused multiply-adds, different between builds and CPUs), which the native filter
