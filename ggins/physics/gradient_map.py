@@ -455,11 +455,9 @@ class GradientMap:
         """(T (6,), ∂T/∂(n, e, d) (6, 3)): the full gradient (normal + anomaly) on NED axes
         at geodetic lat, lon [rad], h [m], and its derivative as a field of NED components.
         ``slope="signal"``: the anomaly's derivative as ``signal_slope`` gives it."""
-        if slope == "signal":
-            val, grad = self.signal_slope(lat, lon, h)
-            normal, dnormal = normal_tensor(self.base, lat, lon, h)
-            return val + normal, grad + dnormal
-        val, grad = self.anomaly(lat, lon, h)
+        if slope not in ("map", "signal"):
+            raise ValueError(f"GradientMap.tensor: slope must be 'map' or 'signal', got {slope!r}")
+        val, grad = (self.signal_slope if slope == "signal" else self.anomaly)(lat, lon, h)
         normal, dnormal = normal_tensor(self.base, lat, lon, h)
         return val + normal, grad + dnormal
 
