@@ -16,7 +16,7 @@
      the 52 outputs before P, those the Python step yields: like for like), CPU time per
      step per instance; ``native_bare_host_with_P`` the same reading every output, the
      covariance's 784 included;
-   - ``native_core``: the C core alone (tests/aided_stack.c: gga_step, gga_outputs), so
+   - ``native_core``: the C core alone (tests/aided_stack.c: gga_step, outputs included), so
      that the FMU layer's cost per step is the difference.
    Each is the best of ``repeat`` runs, in CPU time; the ratio divides the two.
 2. ``ggins consistency aided_flight --runs N --duration S`` with ``--navigator native``
@@ -130,7 +130,7 @@ def native_bare_host(fmu_dir, duration: float, repeat: int = 3, covariance=False
 
 
 def native_core(duration: float, repeat: int = 3) -> dict:
-    """The C core alone (native/ggaided_*.c, no FMU layer: gga_step and gga_outputs per
+    """The C core alone (native/ggaided_*.c, no FMU layer: gga_step, outputs included, per
     step) in tests/aided_stack.c, on a 1 MiB stack, from the same inputs."""
     from ggins.build import aided_reference
     from ggins.build import cc as cbuild
@@ -157,7 +157,7 @@ def native_core(duration: float, repeat: int = 3) -> dict:
                                    f"{out.stderr[-500:]}")
             best = min(best, float(m.group(1)))
     return {"steps": len(rows), "us_cpu_per_step": best,
-            "host": "tests/aided_stack.c: gga_step and gga_outputs, no FMU layer"}
+            "host": "tests/aided_stack.c: gga_step (outputs included), no FMU layer"}
 
 
 def fmus_in_one_host(fmu_dir, duration: float, repeat: int = 3) -> dict:

@@ -242,9 +242,8 @@ static void linearise(gga_state *s, const double *a, long long k)
 
 /* Every output finite (the navigator's, the sigmas, the biases, P): the FMU's check
  * (fmu_src/ggaided_slave.py _advance), made here so a failed step is undone at once. */
-static int finite_outputs(const gga_state *s)
+static int finite_outputs(const gga_state *s, double out[GGA_NOUTPUTS])
 {
-    double out[GGA_NOUTPUTS];
     int i, j;
     gga_outputs(s, out);
     for (i = 0; i < GGA_NOUTPUTS; i++)
@@ -261,7 +260,7 @@ static int finite_outputs(const gga_state *s)
 int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample *z,
              gga_log log, void *context, char *err, size_t n)
 {
-    double a[NR], values[GGA_NMEAS][4], why_z[GGA_NMEAS][4];
+    double a[NR], out[GGA_NOUTPUTS], values[GGA_NMEAS][4], why_z[GGA_NMEAS][4];
     char why[MESSAGE / 2];
     int found[GGA_NMEAS], nfound = 0, due, i, m;
     long long k;
@@ -309,11 +308,12 @@ int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample
         goto fail;
     if (k + 1 - s->d.k_lin >= s->d.every)
         propagate(s, k + 1, h);                /* P at the reported time at each interval's end */
-    if (!finite_outputs(s)) {
+    if (!finite_outputs(s, out)) {
         snprintf(err, n, "aided navigator: the step gives non-finite outputs at t = %.17g s "
                  "(readings out of any physical range?)", (double)k * h);
         goto fail;
     }
+    memcpy(s->out, out, sizeof out);           /* only a step that succeeded sets them */
     return 0;
 fail:
     memcpy(&s->d, &s->kept, sizeof s->kept);

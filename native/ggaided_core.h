@@ -86,6 +86,9 @@ typedef struct {               /* plain data: copying the struct copies the whol
      * recomputed after a restore, never part of a saved state. */
     long long cache_n;
     double Phi[GGA_NF][GGA_NF], Qd[GGA_NF][GGA_NF];
+    /* gga_outputs of d after the last step that succeeded (gga_step computes them for its
+     * finite check; an FMU reads them here instead of computing them again). */
+    double out[GGA_NOUTPUTS];
     /* Scratch, meaningless between calls (here, not on the stack, so that a step needs
      * well under 64 kB of stack): d before the step under way, and gga_discretise's. */
     gga_dynamic kept;

@@ -205,8 +205,9 @@ static gg_status outputs(gg_instance *g, const char *fn)
     char why[GG_MESSAGE_SIZE / 2];
     core *c = CORE(g);
     int i;
-    if (c->out_due) {                       /* after a step: finite, checked by the core */
-        outputs_of(&c->nav, g->out, NULL, 0);
+    if (c->out_due) {                       /* after a step: computed and checked by the core */
+        memcpy(g->out, c->nav.out, sizeof c->nav.out);
+        gga_covariance(&c->nav, g->out + GGA_NOUTPUTS);
         c->out_due = 0;
     }
     if (g->mode != GG_INITIALISING || !c->out_stale)

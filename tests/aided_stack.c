@@ -1,7 +1,7 @@
 /* The native aided core's stack: steps of the C core (native/ggaided_*.c, no FMU layer)
  * on a thread whose stack is only STACK_KB kB (tests/test_native_aided.py). A step
  * that needs more overflows it and the process dies of SIGSEGV. It prints the CPU time
- * per step (gga_step and gga_outputs), the core's cost (benchmarks/native_aided.py).
+ * per step (gga_step, which leaves its outputs in s.out), the core's cost (benchmarks/native_aided.py).
  *
  *   aided_stack INPUT STACK_KB
  *
@@ -44,13 +44,11 @@ static void *run(void *unused)
         const double *r = in.rows + ROW * k;
         gga_sample z = {(int)r[18], (int)r[19], (int)r[20], r[21], {r[22], r[23], r[24]},
                         {r[25], r[26], r[27]}, {r[28], r[29], r[30], r[31]}};
-        double out[GGA_NOUTPUTS];
         if (gga_step(&s, r, in.h, &z, NULL, NULL, err, sizeof err) != 0) {
             fprintf(stderr, "aided_stack: step %ld: %s\n", k, err);
             in.failed = 1;
             return NULL;
-        }
-        gga_outputs(&s, out);
+        }                                      /* the step's outputs are in s.out */
     }
     in.cpu = (double)(clock() - c0) / CLOCKS_PER_SEC;
     return NULL;
