@@ -183,6 +183,34 @@ class Stationary(Trajectory):
                                       math.radians(self.roll_deg)))
 
 
+def _local_to_geodetic(tr, east, north):
+    """(lat, lon) [rad] of the local east, north [m] (jets) of a trajectory ``tr`` about
+    its lat0_deg/lon0_deg at its height h0, through the meridian and prime-vertical radii
+    at lat0 (the local linearisation Flight and Loiter fly in)."""
+    a, e2 = tr.ellipsoid
+    lat0 = math.radians(tr.lat0_deg)
+    m = a * (1 - e2) / (1 - e2 * math.sin(lat0) ** 2) ** 1.5     # meridian radius
+    n = a / math.sqrt(1 - e2 * math.sin(lat0) ** 2)               # prime-vertical radius
+    lat = north / (m + tr.h0) + lat0
+    lon = east / ((n + tr.h0) * math.cos(lat0)) + math.radians(tr.lon0_deg)
+    return lat, lon
+
+
+def _along_velocity(tr, t, east, north, h):
+    """(yaw, pitch, roll): flying along the velocity (in the local ENU linearisation) plus
+    the wobble of ``tr`` (wobble_deg on all three axes, period wobble_period)."""
+    ve, vn, vu = east.diff(), north.diff(), h.diff()
+    wob = math.radians(tr.wobble_deg)
+    k = 2 * math.pi / tr.wobble_period
+    # The angles from velocities are one order short; the missing top coefficient
+    # only reaches derivatives of ω above the first, which Motion does not report.
+    pad = lambda x: jet.Jet(np.concatenate([x.c, np.zeros_like(x.c[:1])]))  # noqa: E731
+    yaw = pad(jet.atan2(vn, ve)) + jet.sin(t * k) * wob
+    pitch = pad(-jet.atan2(vu, jet.sqrt(ve * ve + vn * vn))) + jet.sin(t * (1.3 * k) + 0.7) * wob
+    roll = jet.sin(t * (0.8 * k) + 1.9) * wob
+    return yaw, pitch, roll
+
+
 @dataclass(frozen=True)
 class Flight(Trajectory):
     """A manoeuvring flight: cruise at about `speed` [m/s] on heading `course_deg`
@@ -203,31 +231,14 @@ class Flight(Trajectory):
     wobble_period: float = 7.0
 
     def path(self, t):
-        a, e2 = self.ellipsoid
-        lat0 = math.radians(self.lat0_deg)
-        m = a * (1 - e2) / (1 - e2 * math.sin(lat0) ** 2) ** 1.5     # meridian radius
-        n = a / math.sqrt(1 - e2 * math.sin(lat0) ** 2)               # prime-vertical radius
         c = math.radians(self.course_deg)
         along = t * self.speed
         across = jet.sin(t * (2 * math.pi / self.weave_period)) * self.weave
         east = along * math.cos(c) - across * math.sin(c)
         north = along * math.sin(c) + across * math.cos(c)
-        lat = north / (m + self.h0) + lat0
-        lon = east / ((n + self.h0) * math.cos(lat0)) + math.radians(self.lon0_deg)
+        lat, lon = _local_to_geodetic(self, east, north)
         h = (1.0 - jet.cos(t * (2 * math.pi / self.climb_period))) * self.climb + self.h0
-        # Fly along the velocity (in the local ENU linearisation) plus a wobble.
-        ve, vn, vu = east.diff(), north.diff(), h.diff()
-        wob = math.radians(self.wobble_deg)
-        k = 2 * math.pi / self.wobble_period
-        yaw = jet.atan2(vn, ve)
-        pitch = -jet.atan2(vu, jet.sqrt(ve * ve + vn * vn))
-        # The angles from velocities are one order short; the missing top coefficient
-        # only reaches derivatives of ω above the first, which Motion does not report.
-        pad = lambda x: jet.Jet(np.concatenate([x.c, np.zeros_like(x.c[:1])]))  # noqa: E731
-        yaw = pad(yaw) + jet.sin(t * k) * wob
-        pitch = pad(pitch) + jet.sin(t * (1.3 * k) + 0.7) * wob
-        roll = jet.sin(t * (0.8 * k) + 1.9) * wob
-        return lat, lon, h, yaw, pitch, roll
+        return (lat, lon, h, *_along_velocity(self, t, east, north, h))
 
 
 @dataclass(frozen=True)
@@ -250,25 +261,13 @@ class Loiter(Trajectory):
     wobble_period: float = 7.0
 
     def path(self, t):
-        a, e2 = self.ellipsoid
-        lat0 = math.radians(self.lat0_deg)
-        m = a * (1 - e2) / (1 - e2 * math.sin(lat0) ** 2) ** 1.5     # meridian radius
-        n = a / math.sqrt(1 - e2 * math.sin(lat0) ** 2)               # prime-vertical radius
         turn = t * (self.speed / self.radius)
         drift = t * (2 * math.pi / self.drift_period)
         east = jet.cos(turn) * self.radius + jet.cos(drift) * self.drift
         north = jet.sin(turn) * self.radius + jet.sin(drift) * self.drift
-        lat = north / (m + self.h0) + lat0
-        lon = east / ((n + self.h0) * math.cos(lat0)) + math.radians(self.lon0_deg)
+        lat, lon = _local_to_geodetic(self, east, north)
         h = (1.0 - jet.cos(t * (2 * math.pi / self.climb_period))) * self.climb + self.h0
-        ve, vn, vu = east.diff(), north.diff(), h.diff()
-        wob = math.radians(self.wobble_deg)
-        k = 2 * math.pi / self.wobble_period
-        pad = lambda x: jet.Jet(np.concatenate([x.c, np.zeros_like(x.c[:1])]))  # noqa: E731
-        yaw = pad(jet.atan2(vn, ve)) + jet.sin(t * k) * wob
-        pitch = pad(-jet.atan2(vu, jet.sqrt(ve * ve + vn * vn))) + jet.sin(t * (1.3 * k) + 0.7) * wob
-        roll = jet.sin(t * (0.8 * k) + 1.9) * wob
-        return lat, lon, h, yaw, pitch, roll
+        return (lat, lon, h, *_along_velocity(self, t, east, north, h))
 
 
 @dataclass(frozen=True)
