@@ -158,3 +158,28 @@ def file_system_error(exc: OSError) -> str | None:
     return f"{where}{exc.strerror or exc}" + (
         ": the disk filled during the run; free some space, or write elsewhere (--out) "
         "or fewer rows (--record-interval)" if full else "")
+
+
+def add_cluster_options(parser: argparse.ArgumentParser) -> None:
+    """--scheduler and --workers, for the subcommands that run a Dask Monte-Carlo."""
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
+    parser.add_argument("--workers", type=count, default=2, metavar="N",
+                        help="LocalCluster workers, at least 1 (default 2)")
+
+
+def subcommand(prog: str, parser: argparse.ArgumentParser, body, argv) -> int:
+    """Parse ``argv`` (an unknown option refused with a suggestion; --help exits 0),
+    then ``body(args)``; a UsageError or ScenarioError is one line on stderr, exit 2."""
+    from ggins.master.scenario import ScenarioError
+
+    try:
+        args, extra = parser.parse_known_args(argv)
+        if extra:
+            unknown_options(parser, extra)
+    except SystemExit as exc:              # usage errors exit 2, --help 0
+        return int(exc.code or 0)
+    try:
+        return body(args)
+    except (UsageError, ScenarioError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE

@@ -18,10 +18,10 @@ from pathlib import Path
 
 from ggins.analysis.consistency import (errors_at, errors_at_table, monte_carlo, plot_run, run,
                                        run_to_json, summary, with_instrument)
-from ggins.cli.common import (EXIT_OK, EXIT_USAGE, UsageError, count, positive_number,
-                              unknown_options, writable_file, writable_folder)
+from ggins.cli.common import (EXIT_OK, UsageError, add_cluster_options, count,
+                              positive_number, subcommand, writable_file, writable_folder)
 from ggins.master import timegrid
-from ggins.master.scenario import ScenarioError, load
+from ggins.master.scenario import load
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -38,9 +38,7 @@ def _parser() -> argparse.ArgumentParser:
                    "least 2 (default 20); 0: one run of the scenario as written")
     p.add_argument("--duration", type=positive_number, metavar="S",
                    help="override the duration [s], a whole number of steps")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
-    p.add_argument("--workers", type=count, default=2, metavar="N",
-                   help="LocalCluster workers, at least 1 (default 2)")
+    add_cluster_options(p)
     p.add_argument("--plot", metavar="DIR", help="with --runs 0: write the plots here")
     p.add_argument("--json", metavar="FILE", help="also write the statistics as JSON to FILE "
                    "('-': standard output, the table then going to standard error)")
@@ -62,18 +60,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """``ggins consistency``."""
-    p = _parser()
-    try:
-        args, extra = p.parse_known_args(argv)
-        if extra:
-            unknown_options(p, extra)
-    except SystemExit as exc:              # usage errors exit 2, --help 0
-        return int(exc.code or 0)
-    try:
-        return _main(args)
-    except (UsageError, ScenarioError) as exc:
-        print(f"ggins consistency: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+    return subcommand("ggins consistency", _parser(), _main, argv)
 
 
 def _times(text, duration):

@@ -16,10 +16,10 @@ import json
 import sys
 from pathlib import Path
 
-from ggins.cli.common import (EXIT_OK, EXIT_USAGE, UsageError, count, positive_number,
-                              unknown_options, writable_file, writable_folder)
+from ggins.cli.common import (EXIT_OK, UsageError, add_cluster_options, count,
+                              positive_number, subcommand, writable_file, writable_folder)
 from ggins.master import timegrid
-from ggins.master.scenario import ScenarioError, load
+from ggins.master.scenario import load
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -60,9 +60,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="folder where each finished run is kept at once; a rerun of the same "
                         "command loads them and runs only the missing ones (default "
                         "MAPS/runs)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="an existing dask scheduler")
-    p.add_argument("--workers", type=count, default=2, metavar="N",
-                   help="LocalCluster workers, at least 1 (default 2)")
+    add_cluster_options(p)
     p.add_argument("--plot", metavar="DIR", help="write the plot of error, 1-sigma and CRLB here")
     p.add_argument("--json", metavar="FILE", help="also write the statistics as JSON to FILE "
                    "('-': standard output, the table then going to standard error)")
@@ -82,18 +80,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     """``ggins mapnav``."""
-    p = _parser()
-    try:
-        args, extra = p.parse_known_args(argv)
-        if extra:
-            unknown_options(p, extra)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    try:
-        return _main(args)
-    except (UsageError, ScenarioError) as exc:
-        print(f"ggins mapnav: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+    return subcommand("ggins mapnav", _parser(), _main, argv)
 
 
 def _main(args) -> int:
