@@ -18,7 +18,8 @@
      covariance's 784 included;
    - ``native_core``: the C core alone (tests/aided_stack.c: gga_step, outputs included), so
      that the FMU layer's cost per step is the difference.
-   Each is the best of ``repeat`` runs, in CPU time; the ratio divides the two.
+   Each is the best of ``repeat`` rounds that take every measurement in turn, in CPU
+   time; the ratio divides the two.
 2. ``ggins consistency aided_flight --runs N --duration S`` with ``--navigator native``
    and with the Python navigator, each a child process, wall time (the Monte-Carlo runs
    on two dask workers), and their ratio.
@@ -201,15 +202,39 @@ def fmus_in_one_host(fmu_dir, duration: float, repeat: int = 3) -> dict:
     return out
 
 
+def _best_fmus(a: dict, b: dict) -> dict:
+    """Two rounds of fmus_in_one_host: each FMU's best, their ratio of those."""
+    out = dict(a)
+    for key in ("python_fmu", "native_fmu"):
+        out[key] = min(a[key], b[key], key=lambda r: r["us_cpu_per_step"])
+    out["largest_relative_difference"] = max(a["largest_relative_difference"],
+                                             b["largest_relative_difference"])
+    out["ratio_python_fmu_over_native_fmu"] = (out["python_fmu"]["us_cpu_per_step"]
+                                               / out["native_fmu"]["us_cpu_per_step"])
+    return out
+
+
 def per_step(fmu_dir, duration: float, repeat: int = 3) -> dict:
     """Part 1: the Python (numpy's products, then the fixed order) and the native FMU
-    in the bare C host, per step, measured in this run, and their ratios."""
-    py = python_in_process(duration, repeat)
-    fixed = python_in_process(duration, repeat, fixed=True)
-    host = native_bare_host(fmu_dir, duration, repeat)
-    with_p = native_bare_host(fmu_dir, duration, repeat, covariance=True)
-    core = native_core(duration, repeat)
-    fmus = fmus_in_one_host(fmu_dir, duration, repeat)
+    in the bare C host, per step, measured in this run, and their ratios.
+
+    ``repeat`` rounds, each taking every measurement once in turn, each keeping its best
+    over the rounds: a shared machine whose speed drifts over minutes then slows both
+    sides of a ratio alike, not the one measured last."""
+    parts = {"py": lambda: python_in_process(duration, 1),
+             "fixed": lambda: python_in_process(duration, 1, fixed=True),
+             "host": lambda: native_bare_host(fmu_dir, duration, 1),
+             "with_p": lambda: native_bare_host(fmu_dir, duration, 1, covariance=True),
+             "core": lambda: native_core(duration, 1)}
+    best, fmus = {}, None
+    for _ in range(repeat):
+        for key, measure in parts.items():
+            r = measure()
+            if key not in best or r["us_cpu_per_step"] < best[key]["us_cpu_per_step"]:
+                best[key] = r
+        f = fmus_in_one_host(fmu_dir, duration, 1)
+        fmus = f if fmus is None else _best_fmus(fmus, f)
+    py, fixed, host, with_p, core = (best[k] for k in ("py", "fixed", "host", "with_p", "core"))
     return {"duration_s": duration, "fmus_in_one_host": fmus, "python_in_process": py, "python_fixed_order": fixed,
             "native_bare_host": host, "native_bare_host_with_P": with_p, "native_core": core,
             "ratio_python_over_native_bare_host": py["us_cpu_per_step"] / host["us_cpu_per_step"],

@@ -120,6 +120,16 @@ static double reading_psd(const gga_state *s, double h)
     return sqrt(sq(s->psd) + sq(s->resolution) * h / 12.0);
 }
 
+/* Before the step under way first changes P, F or B: save them for its undoing. */
+static void keep_large(gga_state *s)
+{
+    if (!s->kept_large) {
+        memcpy((char *)&s->kept + GGA_LARGE, (const char *)&s->d + GGA_LARGE,
+               sizeof s->d - GGA_LARGE);
+        s->kept_large = 1;
+    }
+}
+
 /* AidedNavigator._propagate: P and the estimate from step k_P to k. */
 static void propagate(gga_state *s, long long k, double h)
 {
@@ -144,6 +154,7 @@ static void propagate(gga_state *s, long long k, double h)
         s->Qd[BH][BH] = q;
         s->cache_n = n;
     }
+    keep_large(s);
     gga_predict(s->d.e, s->d.P, (const double (*)[NF])s->Phi, (const double (*)[NF])s->Qd);
     s->d.k_P = k;
 }
@@ -207,6 +218,7 @@ static int update(gga_state *s, const int *found, const double (*z)[4], int nfou
         memset(R, 0, sizeof R);
         for (i = 0; i < size; i++)
             R[i * size + i] = s->R[m];
+        keep_large(s);
         r = gga_update(size, s->d.e, s->d.P, y, H, R, &nis);
         if (r < 0) {
             snprintf(err, n, "aided navigator: the %s innovation covariance is singular",
@@ -234,6 +246,7 @@ static void linearise(gga_state *s, const double *a, long long k)
 {
     double u[GGNAV_DECODED_SIZE];
     gga_matmul(NB, NR, 1, &s->D[0][0], 0, a, 0, u);
+    keep_large(s);
     gga_system(s->d.nav.omega_e, s->d.nav.report, u, s->d.F, s->d.B);
     s->d.has_lin = 1;
     s->d.k_lin = k;
@@ -241,7 +254,8 @@ static void linearise(gga_state *s, const double *a, long long k)
 }
 
 /* Every output finite (the navigator's, the sigmas, the biases, P): the FMU's check
- * (fmu_src/ggaided_slave.py _advance), made here so a failed step is undone at once. */
+ * (fmu_src/ggaided_slave.py _advance), made here so a failed step is undone at once. P
+ * only if this step changed it (it was finite before: every state set is checked). */
 static int finite_outputs(const gga_state *s, double out[GGA_NOUTPUTS])
 {
     int i, j;
@@ -249,7 +263,7 @@ static int finite_outputs(const gga_state *s, double out[GGA_NOUTPUTS])
     for (i = 0; i < GGA_NOUTPUTS; i++)
         if (!isfinite(out[i]))
             return 0;
-    for (i = 0; i < NF; i++)
+    for (i = 0; i < NF && s->kept_large; i++)
         for (j = 0; j < NF; j++)
             if (!isfinite(s->d.P[i][j]))
                 return 0;
@@ -266,7 +280,8 @@ int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample
     long long k;
     if (err && n)
         err[0] = '\0';
-    memcpy(&s->kept, &s->d, sizeof s->kept);
+    memcpy(&s->kept, &s->d, GGA_LARGE);       /* the rest by keep_large, if changed */
+    s->kept_large = 0;
     k = s->d.nav.k;
     if (s->d.every == 0) {
         const double every = nearbyint(s->set.interval / h);   /* round(): half to even */
@@ -316,7 +331,7 @@ int gga_step(gga_state *s, const double readings[NR], double h, const gga_sample
     memcpy(s->out, out, sizeof out);           /* only a step that succeeded sets them */
     return 0;
 fail:
-    memcpy(&s->d, &s->kept, sizeof s->kept);
+    memcpy(&s->d, &s->kept, s->kept_large ? sizeof s->kept : GGA_LARGE);
     s->cache_n = 0;
     return 1;
 }

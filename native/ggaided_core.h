@@ -59,20 +59,27 @@ typedef struct {
     double baro_h, gnss_r[3], gnss_v[3], st_q[4];
 } gga_sample;
 
-/* What a step changes (AidedState): saved before a step, restored if it fails. */
+/* What a step changes (AidedState): saved before a step, restored if it fails. The
+ * large matrices come last: a step saves them only if it changes them (one in ten). */
 typedef struct {
     ggnav_state nav;
-    double P[GGA_NF][GGA_NF], e[GGA_NF], bias[GGA_NB];
+    double e[GGA_NF], bias[GGA_NB];
     int has_offset;            /* offset = -D+ bias is added to the readings */
     double offset[GGNAV_NREADINGS];
     int has_lin;               /* F, B held since step k_lin */
-    double F[GGA_N][GGA_N], B[GGA_N][GGA_NB];
     long long k_lin, k_P, every;   /* every 0: before the first step */
     long long counts[GGA_NMEAS][2];  /* accepted, refused */
+    double P[GGA_NF][GGA_NF];  /* the first of the large ones (GGA_LARGE) */
+    double F[GGA_N][GGA_N], B[GGA_N][GGA_NB];
 } gga_dynamic;
+#define GGA_LARGE offsetof(gga_dynamic, P)
 
-/* Doubles of gga_discretise's scratch: four 15 x 27 and six 15 x 15 matrices. */
-#define GGA_DISCRETISE_WORK (4 * GGA_N_NAV * GGA_N + 6 * GGA_N_NAV * GGA_N_NAV)
+/* Doubles of gga_discretise's scratch: eight 15 x 15 and three 15 x 12 matrices. */
+#define GGA_DISCRETISE_WORK (8 * GGA_N_NAV * GGA_N_NAV + 3 * GGA_N_NAV * GGA_NB)
+/* error_model.SERIES_NORM, SERIES_TERMS, UNIT_ROUNDOFF: the discretisation's series. */
+#define GGA_SERIES_NORM 4.0
+#define GGA_SERIES_TERMS 40
+#define GGA_UNIT_ROUNDOFF 0x1p-53
 
 typedef struct {               /* plain data: copying the struct copies the whole state */
     gga_settings set;
@@ -90,8 +97,10 @@ typedef struct {               /* plain data: copying the struct copies the whol
      * finite check; an FMU reads them here instead of computing them again). */
     double out[GGA_NOUTPUTS];
     /* Scratch, meaningless between calls (here, not on the stack, so that a step needs
-     * well under 64 kB of stack): d before the step under way, and gga_discretise's. */
+     * well under 64 kB of stack): d before the step under way (its large matrices if
+     * kept_large), and gga_discretise's. */
     gga_dynamic kept;
+    int kept_large;
     double work[GGA_DISCRETISE_WORK];
 } gga_state;
 

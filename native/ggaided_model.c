@@ -320,18 +320,32 @@ void gga_expm(int n, const double *A, double *E, double *work)
     }
 }
 
+/* error_model._remainder_below: a series whose terms shrink at least by ratio < 1 from
+ * term (n x n) on: is the rest, <= n max|term| ratio / (1 - ratio), at most 2^-53 scale? */
+static int remainder_below(int n, const double *term, double ratio, double scale)
+{
+    double big = 0.0;
+    int i;
+    if (!(ratio < 1.0))
+        return 0;
+    for (i = 0; i < n * n; i++)
+        big = fabs(term[i]) > big ? fabs(term[i]) : big;
+    return n * big * ratio / (1.0 - ratio) <= GGA_UNIT_ROUNDOFF * scale;
+}
+
 /* error_model.hold_constants(F, B, Q_u, dt, 15), i.e. discretise(F, B, Q_u, dt,
  * constants=12): the decoded-sample biases are random constants (zero rows of F and B).
  * Phi = exp(F dt) = [[Phi11, Phi12], [0, I]], Qd = [[Q, 0], [0, 0]] by scaling, the
- * series over h = dt / 2^s and s doublings, in the Python's order (its docstring). */
+ * series over h = dt / 2^s, stopped where their remainders are below 2^-53, and s
+ * doublings, in the Python's order (its docstring). */
 void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu[NB][NB], double dt,
                     double *Phi, double *Qd, int ld, double work[GGA_DISCRETISE_WORK])
 {
-    enum { W = NN * N, S2 = NN * NN };
-    double *X = work, *term = X + W, *top = term + W, *next = top + W;   /* NN x N */
-    double *X11 = next + W, *T1 = X11 + S2, *D = T1 + S2, *Y = D + S2, *Q = Y + S2,
-           *T2 = Q + S2;                                                   /* NN x NN */
-    double BQ[NN * NB], G[NN * NN], size = 0.0, h;
+    enum { S2 = NN * NN, S12 = NN * NB };
+    double *X11 = work, *term = X11 + S2, *P11 = term + S2, *Psi = P11 + S2, *D = Psi + S2,
+           *Y = D + S2, *Q = Y + S2, *T2 = Q + S2;                         /* NN x NN */
+    double *X12 = T2 + S2, *P12 = X12 + S12, *T12 = P12 + S12;             /* NN x NB */
+    double BQ[NN * NB], G[NN * NN], size = 0.0, h, nu_h;
     int s = 0, i, j, k;
     for (i = 0; i < NN; i++) {                /* the largest row and column sums of |F11 dt| */
         double r = 0.0, c = 0.0;
@@ -342,54 +356,59 @@ void gga_discretise(const double F[N][N], const double B[N][NB], const double Qu
         size = r > size ? r : size;
         size = c > size ? c : size;
     }
-    s = halvings(size);
+    s = halvings(size * (0.5 / GGA_SERIES_NORM));
     h = dt / pow(2.0, s);
-    for (i = 0; i < NN; i++)
-        for (j = 0; j < N; j++) {
-            X[i * N + j] = F[i][j] * h;
-            term[i * N + j] = top[i * N + j] = i == j ? 1.0 : 0.0;
+    nu_h = size / pow(2.0, s);
+    for (i = 0; i < NN; i++) {
+        for (j = 0; j < NN; j++) {
+            X11[i * NN + j] = F[i][j] * h;
+            term[i * NN + j] = P11[i * NN + j] = Psi[i * NN + j] = i == j ? 1.0 : 0.0;
         }
-    for (i = 0; i < NN; i++)
-        for (j = 0; j < NN; j++)
-            X11[i * NN + j] = X[i * N + j];
+        for (j = 0; j < NB; j++)
+            X12[i * NB + j] = F[i][NN + j] * h;
+    }
     gga_matmul(NN, NB, NB, &B[0][0], 0, &Qu[0][0], 0, BQ);     /* G = (B1 Q_u) B1^T */
     gga_matmul(NN, NB, NN, BQ, 0, &B[0][0], 1, G);
     for (i = 0; i < NN; i++)
         for (j = 0; j < NN; j++)
             Q[i * NN + j] = D[i * NN + j] = 0.5 * (G[i * NN + j] + G[j * NN + i]) * h;
-    for (k = 1; k <= 12; k++) {
-        for (i = 0; i < NN; i++)              /* term[:, :m], contiguous */
-            for (j = 0; j < NN; j++)
-                T1[i * NN + j] = term[i * N + j];
-        gga_product(NN, NN, N, T1, 0, X, next);
-        for (i = 0; i < W; i++) {
-            term[i] = next[i] / k;
-            top[i] = top[i] + term[i];
+    for (k = 1; k <= GGA_SERIES_TERMS; k++) {
+        const double rk = 1.0 / k, rk1 = 1.0 / (k + 1);
+        double qmax = 0.0;
+        gga_product(NN, NN, NN, term, 0, X11, T2);
+        for (i = 0; i < S2; i++) {
+            term[i] = T2[i] * rk;
+            P11[i] = P11[i] + term[i];
+            Psi[i] = Psi[i] + term[i] * rk1;
         }
         gga_product(NN, NN, NN, X11, 0, D, Y);
         for (i = 0; i < NN; i++)
             for (j = 0; j < NN; j++)
-                D[i * NN + j] = (Y[i * NN + j] + Y[j * NN + i]) / (k + 1);
-        for (i = 0; i < S2; i++)
+                D[i * NN + j] = (Y[i * NN + j] + Y[j * NN + i]) * rk1;
+        for (i = 0; i < S2; i++) {
             Q[i] = Q[i] + D[i];
+            qmax = fabs(Q[i]) > qmax ? fabs(Q[i]) : qmax;
+        }
+        if (remainder_below(NN, term, nu_h / (k + 1), 1.0)
+            && remainder_below(NN, D, 2.0 * nu_h / (k + 2), qmax))
+            break;
     }
-    for (k = 0; k < s; k++) {                 /* doubling: Q first, with the old Phi11 */
-        for (i = 0; i < NN; i++)
-            for (j = 0; j < NN; j++)
-                T1[i * NN + j] = top[i * N + j];
-        gga_product(NN, NN, NN, T1, 0, Q, Y);
-        gga_matmul(NN, NN, NN, Y, 0, T1, 1, T2);
+    gga_product(NN, NN, NB, Psi, 0, X12, P12);
+    for (k = 0; k < s; k++) {                 /* doubling: Q and Phi12 with the old Phi11 */
+        gga_product(NN, NN, NN, P11, 0, Q, Y);
+        gga_matmul(NN, NN, NN, Y, 0, P11, 1, T2);
         for (i = 0; i < S2; i++)
             Q[i] = T2[i] + Q[i];
-        gga_product(NN, NN, N, T1, 0, top, next);
-        for (i = 0; i < NN; i++)
-            for (j = NN; j < N; j++)
-                next[i * N + j] = next[i * N + j] + top[i * N + j];
-        memcpy(top, next, sizeof(double) * W);
+        gga_product(NN, NN, NB, P11, 0, P12, T12);
+        for (i = 0; i < S12; i++)
+            P12[i] = T12[i] + P12[i];
+        gga_product(NN, NN, NN, P11, 0, P11, T2);
+        memcpy(P11, T2, sizeof(double) * S2);
     }
     for (i = 0; i < N; i++)
         for (j = 0; j < N; j++) {
-            Phi[i * ld + j] = i < NN ? top[i * N + j] : i == j ? 1.0 : 0.0;
+            Phi[i * ld + j] = i >= NN ? (i == j ? 1.0 : 0.0)
+                              : j < NN ? P11[i * NN + j] : P12[i * NB + j - NN];
             Qd[i * ld + j] = i < NN && j < NN ? 0.5 * (Q[i * NN + j] + Q[j * NN + i]) : 0.0;
         }
 }

@@ -289,7 +289,7 @@ def test_expm_and_van_loan_are_the_pythons_fixed_order_bit_for_bit(core):
     Fc_, Bc_ = np.array(Fc).reshape(27, 27), np.array(Bc).reshape(27, 12)
     Qu = em.noise_intensity(nav, 1e-12)
     Pc, Qc = (_D * 729)(), (_D * 729)()
-    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc, 27, (_D * 2970)())
+    core.gga_discretise(Fc, Bc, (_D * 144)(*Qu.ravel()), _D(0.1), Pc, Qc, 27, (_D * (8 * 15 * 15 + 3 * 15 * 12))())
     Pc_, Qc_ = np.array(Pc).reshape(27, 27), np.array(Qc).reshape(27, 27)
     rng = np.random.default_rng(5)
     Ms = [rng.normal(size=(n, n)) * scale for n, scale in ((20, 0.7), (54, 0.05), (3, 4.0))]

@@ -306,40 +306,65 @@ def discretise(F, B, Q_u, dt, constants=0):
     return Phi, 0.5 * (Qd + Qd.T)
 
 
+#: hold_constants' series: dt halved until ν ≤ SERIES_NORM, then at most SERIES_TERMS terms.
+SERIES_NORM = 4.0
+SERIES_TERMS = 40
+#: The unit roundoff, 2⁻⁵³: the series stops where its remainder is below it.
+UNIT_ROUNDOFF = 2.0**-53
+
+
+def _remainder_below(term, ratio, scale, m) -> bool:
+    """A series whose terms shrink at least by ``ratio`` < 1 from ``term`` (m × m) on:
+    is the rest, ≤ m·max|term|·ratio/(1 − ratio) in the ∞-norm, at most 2⁻⁵³·scale?"""
+    return ratio < 1.0 and m * np.abs(term).max() * ratio / (1.0 - ratio) <= UNIT_ROUNDOFF * scale
+
+
 def hold_constants(F, B, Q_u, dt, m):
     """(Φ, Q_d) over dt of F = [[F₁₁, F₁₂], [0, 0]], B = [[B₁], [0]] (the states from m
     on random constants): Φ = exp(F dt) = [[Φ₁₁, Φ₁₂], [0, I]] and Q_d = [[Q, 0], [0, 0]],
-    Q = ∫₀^dt Φ₁₁(t) G Φ₁₁(t)ᵀ dt, G = B₁ Q_u B₁ᵀ, by scaling and doubling:
+    Q = ∫₀^dt Φ₁₁(t) G Φ₁₁(t)ᵀ dt, G = B₁ Q_u B₁ᵀ, by scaling, series and doubling:
 
-    - h = dt / 2^s, s = ⌈log₂ ν⌉ + 1 halvings when ν > ½, ν the larger of the largest row
-      and column sums of |F₁₁ dt| (expm's rule for the Van Loan matrix of F₁₁);
-    - over h, the series to order 12, X = [F₁₁, F₁₂] h: the top rows of exp(F h),
-      T₀ = [I, 0], T_k = T_{k−1}[:, :m] X / k, [Φ₁₁, Φ₁₂] = Σ T_k; and Q = Σ D_k with
-      D₀ = G h, D_k = (Y + Yᵀ)/(k + 1), Y = X₁₁ D_{k−1} (D_k = h^{k+1} L^k(G)/(k+1)!,
+    - h = dt / 2^s, s the fewest halvings with ν / 2^s ≤ SERIES_NORM, ν the larger of the
+      largest row and column sums of |F₁₁ dt|; X₁₁ = F₁₁ h, X₁₂ = F₁₂ h;
+    - over h, T₀ = I, T_k = T_{k−1} X₁₁ · (1/k) (X₁₁^k / k!): Φ₁₁ = Σ T_k, Ψ = Σ T_k · (1/(k+1))
+      and Φ₁₂ = Ψ X₁₂ (Φ₁₂ = Σ X₁₁^{k−1} X₁₂ / k!); and Q = Σ D_k with D₀ = G h,
+      D_k = (Y + Yᵀ) · (1/(k+1)), Y = X₁₁ D_{k−1} (D_k = h^{k+1} L^k(G)/(k+1)!,
       L(C) = F₁₁ C + C F₁₁ᵀ; D symmetric, so Yᵀ is D X₁₁ᵀ to the bit);
-    - s doublings: Q ← Φ₁₁ Q Φ₁₁ᵀ + Q, then [Φ₁₁, Φ₁₂] ← [Φ₁₁ Φ₁₁, Φ₁₁ Φ₁₂ + Φ₁₂].
+    - the series stop after the first k whose remainders are below 2⁻⁵³ of Φ₁₁ (≥ 1) and of
+      max|Q|, bounded from the terms themselves (``_remainder_below``): ‖T_{k+1}‖ ≤
+      ‖T_k‖ ν_h/(k+1) and ‖D_{k+1}‖ ≤ ‖D_k‖ 2ν_h/(k+2), ν_h = ν / 2^s. F₁₁ is nearly
+      nilpotent (δω → φ, δg → δv → δr), so its terms vanish long before the norm's a
+      priori bound says: 7 or 8 terms and s 0–1 on the default flight, against 12 terms
+      and s 2–4 for a series to order 12 over ν / 2^s ≤ ½ (ν 1.5–6.2 at dt = 0.1 s);
+    - s doublings: Q ← Φ₁₁ Q Φ₁₁ᵀ + Q, Φ₁₂ ← Φ₁₁ Φ₁₂ + Φ₁₂, then Φ₁₁ ← Φ₁₁ Φ₁₁.
 
     Mathematically Van Loan's Φ and Q_d; every sum in ``ggins.nav.linalg``'s orders."""
     n = len(F)
+    if m == 0:
+        return np.eye(n), np.zeros((n, n))
     A = F[:m, :m] * dt
-    s = _halvings(max(row_sums(A).max(), row_sums(A.T).max()) if m else 0.0)
-    h = dt / 2.0**s
-    X = F[:m] * h
+    nu = max(row_sums(A).max(), row_sums(A.T).max())
+    s = _halvings(nu * (0.5 / SERIES_NORM))
+    h, nu_h = dt / 2.0**s, nu / 2.0**s
+    X11, X12 = F[:m, :m] * h, F[:m, m:] * h
     G = product(B[:m], Q_u, B[:m].T)
     D = 0.5 * (G + G.T) * h
-    term, top, Q = np.eye(m, n), np.eye(m, n), D
-    for k in range(1, 13):
-        term = product(term[:, :m], X) / k
-        top = top + term
-        Y = product(X[:, :m], D)
-        D = (Y + Y.T) / (k + 1)
+    term, P11, Psi, Q = np.eye(m), np.eye(m), np.eye(m), D
+    for k in range(1, SERIES_TERMS + 1):
+        term = product(term, X11) * (1.0 / k)
+        P11 = P11 + term
+        Psi = Psi + term * (1.0 / (k + 1))
+        Y = product(X11, D)
+        D = (Y + Y.T) * (1.0 / (k + 1))
         Q = Q + D
+        if (_remainder_below(term, nu_h / (k + 1), 1.0, m)
+                and _remainder_below(D, 2.0 * nu_h / (k + 2), np.abs(Q).max(), m)):
+            break
+    P12 = product(Psi, X12)
     for _ in range(s):
-        P1 = top[:, :m]
-        Q = product(P1, Q, P1.T) + Q
-        doubled = product(P1, top)
-        doubled[:, m:] = doubled[:, m:] + top[:, m:]
-        top = doubled
+        Q = product(P11, Q, P11.T) + Q
+        P12 = product(P11, P12) + P12
+        P11 = product(P11, P11)
     Phi, Qd = np.eye(n), np.zeros((n, n))
-    Phi[:m], Qd[:m, :m] = top, 0.5 * (Q + Q.T)
+    Phi[:m, :m], Phi[:m, m:], Qd[:m, :m] = P11, P12, 0.5 * (Q + Q.T)
     return Phi, Qd
