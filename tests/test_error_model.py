@@ -123,6 +123,31 @@ def test_constant_states_give_van_loan_s_phi_and_noise(flight):
         em.discretise(np.ones((4, 4)), np.ones((4, 1)), np.eye(1), 0.1, 2)
 
 
+@pytest.mark.parametrize("scale", [0.01, 0.3, 3.0])
+def test_hold_constants_stops_its_series_only_where_the_rest_is_negligible(scale):
+    """hold_constants' remainder bound on dense matrices that are far from nilpotent
+    (ν = ‖F₁₁ dt‖ from about 0.05 to 15: no halving to 2 halvings, terms to the limit's
+    side), against scipy's expm of Van Loan's matrix."""
+    scipy = pytest.importorskip("scipy.linalg")
+    rng = np.random.default_rng(7)
+    m, n, dt = 15, 27, 0.1
+    F = np.zeros((n, n))
+    F[:m] = rng.normal(size=(m, n)) * scale / dt / np.sqrt(m)
+    B = np.zeros((n, 12))
+    B[:m] = rng.normal(size=(m, 12))
+    Qu = np.diag(rng.uniform(0.5, 2.0, 12))
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n], M[:n, n:], M[n:, n:] = -F, B @ Qu @ B.T, F.T
+    E = scipy.expm(M * dt)
+    Phi_vl = E[n:, n:].T
+    Qd_vl = Phi_vl @ E[:n, n:]
+    for fixed in (False, True):
+        with linalg.fixed_order(fixed):
+            Phi, Qd = em.discretise(F, B, Qu, dt, n - m)
+        np.testing.assert_allclose(Phi, Phi_vl, rtol=0, atol=1e-13 * abs(Phi_vl).max())
+        np.testing.assert_allclose(Qd, 0.5 * (Qd_vl + Qd_vl.T), rtol=0, atol=1e-12 * abs(Qd_vl).max())
+
+
 # ------------------------------------------------- closed-loop corrections of the navigator
 
 def test_a_zero_correction_changes_nothing(flight):

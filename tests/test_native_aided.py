@@ -508,6 +508,27 @@ def test_the_fmu_runs_as_the_python_and_a_state_continues_bit_for_bit(aided, fli
     assert (np.abs(got - want).max(axis=0) / scale).max() <= 1e-9
 
 
+def test_a_step_refused_after_it_changed_p_f_and_b_leaves_the_same_state(aided, flight_rows):
+    """A step saves P, F and B only once it changes them (gga_step's keep_large). Refused
+    at an interval's start, where it linearises anew (without aiding: only F and B
+    change; with it, the update changes P first), its outputs not finite, it leaves the
+    FMU state of a twin that never saw it, byte for byte."""
+    p, rows, h = flight_rows
+    with Slave(aided[2], "x") as x, Slave(aided[2], "y") as y:
+        x.initialise(p)
+        y.initialise(p)
+        _drive(x, rows[:30], h)
+        _drive(y, rows[:30], h)
+        for s in (AidingSample(), rows[30][1]):          # k = 30: every = 10 steps
+            for z in (x, y):                             # the inputs are in the state too
+                z.inputs(INPUT_NAMES + AIDING_REALS).write(np.r_[[1e300] * 18, s.reals()])
+                z.flags(AIDING_FLAGS).write(list(s.flags()))
+            with pytest.raises(FMIError, match="non-finite outputs"):
+                x.step(30 * h, h)
+            assert _state(x, 2) == _state(y, 2)
+        assert _drive(x, rows[30:60], h, 30).tolist() == _drive(y, rows[30:60], h, 30).tolist()
+
+
 def _build_id(fmu):
     return nativebuild.build_of({"ggaided_build.h":
                                  zipfile.ZipFile(fmu).read("sources/ggaided_build.h")})
