@@ -18,9 +18,10 @@ order that the C repeats operation for operation:
 - ``solve``: Gaussian elimination with partial pivoting, in the order of its docstring.
 
 Products have two modes. numpy's ``@`` (BLAS) is the default: the fixed order costs the
-Python aided navigator about 1.5 times its time per step (``python -m
-benchmarks.native_aided``: 1.48 measured), more than the 1.3 that would have made it
-the only mode. Inside ``with fixed_order():``
+Python aided navigator 1.13–1.40 times its time per step (``python -m
+benchmarks.native_aided``, four runs; 1.48 before the discretisation's series stopped
+at its remainder), around the 1.3 that would have made it the only mode, so it stays a
+mode. Inside ``with fixed_order():``
 every product of the filter (``product``) goes through ``matmul`` instead, and the
 Python then computes what the C computes, bit for bit (tools/aided_agreement.py,
 tests/test_native_aided.py). The other functions have one order in both modes.
