@@ -263,7 +263,9 @@ static int finite_outputs(const gga_state *s, double out[GGA_NOUTPUTS])
     for (i = 0; i < GGA_NOUTPUTS; i++)
         if (!isfinite(out[i]))
             return 0;
-    for (i = 0; i < NF && s->kept_large; i++)
+    if (!s->kept_large)
+        return 1;
+    for (i = 0; i < NF; i++)
         for (j = 0; j < NF; j++)
             if (!isfinite(s->d.P[i][j]))
                 return 0;
